@@ -1,0 +1,4 @@
+//! depthnav's simulator core.
+#![warn(missing_docs)]
+
+pub mod map;
