@@ -1,0 +1,2 @@
+//! The `sitl` binary.
+fn main() {}

@@ -1,0 +1,1 @@
+//! The ArduCopter-compatible MAVLink front end.

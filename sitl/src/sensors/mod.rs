@@ -1,0 +1,1 @@
+//! Depth camera and planar lidar by ray casting, and their noise model.

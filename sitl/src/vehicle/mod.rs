@@ -1,0 +1,1 @@
+//! Quadrotor rigid body, motors, and the cascaded ArduCopter-style controller.

@@ -1,0 +1,1 @@
+//! Rapier colliders built from a map, and collision queries.
