@@ -12,6 +12,7 @@
 
 pub mod action;
 pub mod frames;
+pub mod link;
 pub mod observation;
 pub mod wire;
 

@@ -31,6 +31,8 @@ pub const ENCODING_F32_METRES: u8 = 1;
 pub const HEADER_LEN: usize = 24;
 /// Bytes after the pixels.
 pub const TRAILER_LEN: usize = 4;
+/// UDP port the SITL sends depth frames to and the companion listens on by default.
+pub const DEFAULT_DEPTH_PORT: u16 = 14600;
 /// Largest frame accepted, pixels: bounds what a corrupt header can make a reader allocate.
 pub const MAX_PIXELS: usize = 640 * 480;
 

@@ -1,0 +1,332 @@
+//! Settings: `companion [--config companion.toml] [--flag value]...`. Every setting is a flag and a
+//! key of the TOML file (same name, `snake_case` in the file); flags win over the file, the file over
+//! the defaults.
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use clap::Parser;
+use depthnav_contract::POLICY_PERIOD_S;
+use depthnav_contract::link::LinkAddress;
+use depthnav_contract::wire::DEFAULT_DEPTH_PORT;
+use serde::Deserialize;
+
+use crate::messages::COMPANION_COMPONENT_ID;
+
+/// The autopilot link used when none is given: the SITL's companion port.
+pub const DEFAULT_MAVLINK: &str = "tcpout:127.0.0.1:5762";
+/// The model flown when none is given.
+pub const DEFAULT_MODEL: &str = "models/d3qn.onnx";
+
+/// depthnav companion: flies the D3QN depth policy over MAVLink.
+///
+/// Every setting may also be given in the TOML file named by --config (key = flag name with `_`).
+#[derive(Debug, Clone, Default, Parser, Deserialize)]
+#[command(name = "companion", version)]
+#[serde(deny_unknown_fields)]
+pub struct Args {
+    /// TOML file with any of the settings below; flags override it.
+    #[arg(long)]
+    #[serde(skip)]
+    pub config: Option<PathBuf>,
+
+    /// Autopilot link: tcpout:HOST:PORT, udpin:IP:PORT, udpout:HOST:PORT or serial:DEVICE:BAUD
+    /// [default: tcpout:127.0.0.1:5762, the SITL's companion port].
+    #[arg(long)]
+    pub mavlink: Option<String>,
+
+    /// UDP address to receive depth frames on [default: 127.0.0.1:14600].
+    #[arg(long)]
+    pub depth_listen: Option<SocketAddr>,
+
+    /// Play depth frames from this recorded file instead of listening on UDP.
+    #[arg(long)]
+    pub replay: Option<PathBuf>,
+
+    /// Replay speed: 1 plays in recorded time, 2 twice as fast, 0 as fast as possible [default: 1].
+    #[arg(long)]
+    pub replay_speed: Option<f64>,
+
+    /// Record every valid received depth frame to this file (wire format, back to back).
+    #[arg(long)]
+    pub record_depth: Option<PathBuf>,
+
+    /// ONNX model: input float32 [N, 4, 24, 32], output float32 [N, 10] [default: models/d3qn.onnx].
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+
+    /// Seconds of camera time between decisions [default: 0.2, the training rate].
+    #[arg(long)]
+    pub policy_period_s: Option<f64>,
+
+    /// Altitude to hold, m above home, by small vertical corrections; unset: vz = 0 and the autopilot
+    /// holds the altitude it has.
+    #[arg(long)]
+    pub hold_altitude_m: Option<f32>,
+
+    /// Longest gap between depth frames before commanding a stop, wall seconds [default: 0.5].
+    #[arg(long)]
+    pub frame_timeout_s: Option<f64>,
+
+    /// Autopilot heartbeat age that counts as lost, wall seconds [default: 3].
+    #[arg(long)]
+    pub heartbeat_timeout_s: Option<f64>,
+
+    /// Write every decision (time, action, Q-values, latency) as CSV to this file.
+    #[arg(long)]
+    pub decision_log: Option<PathBuf>,
+
+    /// Stop after this many decisions and hold the vehicle (for scripted runs) [default: no limit].
+    #[arg(long)]
+    pub max_steps: Option<u64>,
+
+    /// MAVLink system id to send as (the vehicle's, as companions do) [default: 1].
+    #[arg(long)]
+    pub system_id: Option<u8>,
+
+    /// MAVLink component id to send as [default: 191, MAV_COMP_ID_ONBOARD_COMPUTER].
+    #[arg(long)]
+    pub component_id: Option<u8>,
+
+    /// Seconds between status lines on stderr; 0 for none [default: 5].
+    #[arg(long)]
+    pub status_interval_s: Option<f64>,
+}
+
+/// The companion's settings, complete and checked.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// Autopilot link.
+    pub mavlink: LinkAddress,
+    /// Where depth frames come from.
+    pub depth: DepthInput,
+    /// Record valid depth frames here.
+    pub record_depth: Option<PathBuf>,
+    /// ONNX model path.
+    pub model: PathBuf,
+    /// Camera-time seconds between decisions.
+    pub policy_period_s: f64,
+    /// Altitude to hold, m above home (None: vz = 0).
+    pub hold_altitude_m: Option<f32>,
+    /// Frame gap that triggers a stop.
+    pub frame_timeout: Duration,
+    /// Heartbeat age that counts as lost.
+    pub heartbeat_timeout: Duration,
+    /// CSV decision log path.
+    pub decision_log: Option<PathBuf>,
+    /// Decision budget.
+    pub max_steps: Option<u64>,
+    /// Own MAVLink system id.
+    pub system_id: u8,
+    /// Own MAVLink component id.
+    pub component_id: u8,
+    /// Status line interval (None: silent).
+    pub status_interval: Option<Duration>,
+}
+
+/// Where depth frames come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DepthInput {
+    /// One frame per UDP datagram on this address.
+    Udp(SocketAddr),
+    /// A recorded file, played at `speed` × recorded time (0: as fast as possible).
+    Replay {
+        /// File path.
+        path: PathBuf,
+        /// Playback speed.
+        speed: f64,
+    },
+}
+
+/// Why the settings are unusable.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The config file cannot be read.
+    #[error("config {path}: {source}")]
+    Read {
+        /// File.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// The config file is not valid TOML for these settings.
+    #[error("config {path}: {message}")]
+    Parse {
+        /// File.
+        path: PathBuf,
+        /// toml's explanation (line, key).
+        message: String,
+    },
+    /// A value is out of range or malformed.
+    #[error("setting {name}: {message}")]
+    Invalid {
+        /// Setting name.
+        name: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl Args {
+    /// Reads the TOML file at `path` as settings.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.to_owned(), source })?;
+        toml::from_str(&text).map_err(|e| ConfigError::Parse { path: path.to_owned(), message: e.to_string() })
+    }
+
+    /// These settings with `over`'s set values taking precedence.
+    pub fn overridden_by(self, over: Args) -> Args {
+        Args {
+            config: over.config.or(self.config),
+            mavlink: over.mavlink.or(self.mavlink),
+            depth_listen: over.depth_listen.or(self.depth_listen),
+            replay: over.replay.or(self.replay),
+            replay_speed: over.replay_speed.or(self.replay_speed),
+            record_depth: over.record_depth.or(self.record_depth),
+            model: over.model.or(self.model),
+            policy_period_s: over.policy_period_s.or(self.policy_period_s),
+            hold_altitude_m: over.hold_altitude_m.or(self.hold_altitude_m),
+            frame_timeout_s: over.frame_timeout_s.or(self.frame_timeout_s),
+            heartbeat_timeout_s: over.heartbeat_timeout_s.or(self.heartbeat_timeout_s),
+            decision_log: over.decision_log.or(self.decision_log),
+            max_steps: over.max_steps.or(self.max_steps),
+            system_id: over.system_id.or(self.system_id),
+            component_id: over.component_id.or(self.component_id),
+            status_interval_s: over.status_interval_s.or(self.status_interval_s),
+        }
+    }
+
+    /// Command-line flags merged over the `--config` file, if any.
+    pub fn load(flags: Args) -> Result<Settings, ConfigError> {
+        let merged = match &flags.config {
+            Some(path) => Args::from_file(path)?.overridden_by(flags),
+            None => flags,
+        };
+        merged.resolve()
+    }
+
+    /// Fills in defaults and checks every value.
+    pub fn resolve(self) -> Result<Settings, ConfigError> {
+        let mavlink_text = self.mavlink.as_deref().unwrap_or(DEFAULT_MAVLINK);
+        let mavlink = mavlink_text
+            .parse::<LinkAddress>()
+            .map_err(|e| ConfigError::Invalid { name: "mavlink", message: e.to_string() })?;
+        if matches!(mavlink, LinkAddress::TcpIn(_)) {
+            return Err(ConfigError::Invalid {
+                name: "mavlink",
+                message: format!(
+                    "{mavlink}: the companion connects to the autopilot; use tcpout:HOST:PORT (the SITL serves 127.0.0.1:5762)"
+                ),
+            });
+        }
+        let speed = self.replay_speed.unwrap_or(1.0);
+        let depth = match self.replay {
+            Some(path) => {
+                if self.depth_listen.is_some() {
+                    return Err(ConfigError::Invalid {
+                        name: "replay",
+                        message: "give either depth_listen or replay, not both".into(),
+                    });
+                }
+                DepthInput::Replay { path, speed: positive_or_zero("replay_speed", speed)? }
+            }
+            None => DepthInput::Udp(
+                self.depth_listen.unwrap_or_else(|| SocketAddr::from(([127, 0, 0, 1], DEFAULT_DEPTH_PORT))),
+            ),
+        };
+        if let Some(alt) = self.hold_altitude_m
+            && !(alt.is_finite() && alt > 0.0)
+        {
+            return Err(ConfigError::Invalid { name: "hold_altitude_m", message: format!("{alt} is not a height above home") });
+        }
+        let status = positive_or_zero("status_interval_s", self.status_interval_s.unwrap_or(5.0))?;
+        Ok(Settings {
+            mavlink,
+            depth,
+            record_depth: self.record_depth,
+            model: self.model.unwrap_or_else(|| PathBuf::from(DEFAULT_MODEL)),
+            policy_period_s: positive("policy_period_s", self.policy_period_s.unwrap_or(POLICY_PERIOD_S as f64))?,
+            hold_altitude_m: self.hold_altitude_m,
+            frame_timeout: Duration::from_secs_f64(positive("frame_timeout_s", self.frame_timeout_s.unwrap_or(0.5))?),
+            heartbeat_timeout: Duration::from_secs_f64(positive(
+                "heartbeat_timeout_s",
+                self.heartbeat_timeout_s.unwrap_or(3.0),
+            )?),
+            decision_log: self.decision_log,
+            max_steps: self.max_steps,
+            system_id: self.system_id.unwrap_or(1),
+            component_id: self.component_id.unwrap_or(COMPANION_COMPONENT_ID),
+            status_interval: (status > 0.0).then(|| Duration::from_secs_f64(status)),
+        })
+    }
+}
+
+fn positive(name: &'static str, v: f64) -> Result<f64, ConfigError> {
+    if v.is_finite() && v > 0.0 && v < 1e6 {
+        Ok(v)
+    } else {
+        Err(ConfigError::Invalid { name, message: format!("{v} must be a positive number of seconds") })
+    }
+}
+
+fn positive_or_zero(name: &'static str, v: f64) -> Result<f64, ConfigError> {
+    if v == 0.0 { Ok(0.0) } else { positive(name, v) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn flags(argv: &[&str]) -> Args {
+        Args::try_parse_from(std::iter::once("companion").chain(argv.iter().copied())).unwrap()
+    }
+
+    #[test]
+    fn defaults_fly_the_sitl() {
+        let s = flags(&[]).resolve().unwrap();
+        assert_eq!(s.mavlink, LinkAddress::TcpOut("127.0.0.1:5762".into()));
+        assert_eq!(s.depth, DepthInput::Udp("127.0.0.1:14600".parse().unwrap()));
+        assert_eq!(s.model, PathBuf::from("models/d3qn.onnx"));
+        assert!((s.policy_period_s - 0.2).abs() < 1e-6);
+        assert_eq!(s.frame_timeout, Duration::from_millis(500));
+        assert_eq!(s.component_id, 191);
+    }
+
+    #[test]
+    fn flags_override_the_file() {
+        let dir = std::env::temp_dir().join(format!("companion-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("companion.toml");
+        std::fs::write(
+            &path,
+            "mavlink = \"serial:/dev/ttyAMA0:921600\"\nmodel = \"/opt/d3qn.onnx\"\nframe_timeout_s = 0.3\nmax_steps = 10\n",
+        )
+        .unwrap();
+        let s = Args::load(flags(&["--config", path.to_str().unwrap(), "--max-steps", "99"])).unwrap();
+        assert_eq!(s.mavlink, LinkAddress::Serial { path: "/dev/ttyAMA0".into(), baud: 921_600 });
+        assert_eq!(s.model, PathBuf::from("/opt/d3qn.onnx"));
+        assert_eq!(s.frame_timeout, Duration::from_millis(300));
+        assert_eq!(s.max_steps, Some(99));
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn bad_values_are_named() {
+        let e = flags(&["--mavlink", "carrier-pigeon:1"]).resolve().unwrap_err();
+        assert!(e.to_string().starts_with("setting mavlink:"), "{e}");
+        let e = flags(&["--mavlink", "tcpin:0.0.0.0:5762"]).resolve().unwrap_err();
+        assert!(e.to_string().contains("tcpout"), "{e}");
+        let e = flags(&["--policy-period-s=-1"]).resolve().unwrap_err();
+        assert!(e.to_string().starts_with("setting policy_period_s:"), "{e}");
+        let e = flags(&["--replay", "x.dndf", "--depth-listen", "127.0.0.1:1"]).resolve().unwrap_err();
+        assert!(e.to_string().contains("not both"), "{e}");
+    }
+
+    #[test]
+    fn unknown_keys_in_the_file_are_refused() {
+        let e = toml::from_str::<Args>("modle = \"x\"").unwrap_err();
+        assert!(e.to_string().contains("modle"), "{e}");
+    }
+}

@@ -1,0 +1,27 @@
+//! depthnav's companion: the program that runs on the drone's onboard computer. It reads depth frames,
+//! runs the D3QN policy through tract and flies the vehicle with MAVLink velocity setpoints while the
+//! autopilot is armed, airborne and in GUIDED.
+//!
+//! # Layout
+//! - [`config`]: settings from `companion.toml` and flags.
+//! - [`model`]: the ONNX Q-network, loaded and checked once.
+//! - [`source`]: depth sources (UDP stream, recorded file) and the recorder.
+//! - [`pacing`]: which frames the policy decides on, by the frames' timestamps.
+//! - [`safety`]: the supervisor state machine (fly / stop / silent).
+//! - [`autopilot`]: the autopilot's state from its heartbeat.
+//! - [`messages`]: heartbeat, STATUSTEXT and the BODY_NED velocity setpoint.
+//! - [`link`]: the MAVLink link (TCP, UDP, serial) with a reader thread.
+//! - [`decision_log`]: the CSV decision log.
+//! - [`run`]: the control loop tying them together.
+#![warn(missing_docs)]
+
+pub mod autopilot;
+pub mod config;
+pub mod decision_log;
+pub mod link;
+pub mod messages;
+pub mod model;
+pub mod pacing;
+pub mod run;
+pub mod safety;
+pub mod source;

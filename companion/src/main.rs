@@ -1,0 +1,59 @@
+//! `companion [--config companion.toml] [flags]`: flies the D3QN depth policy over MAVLink.
+//!
+//! Exit codes: 0 after a clean shutdown (SIGINT/SIGTERM), 2 bad settings, 3 model refused, 4 a depth
+//! source, link or log file could not be opened.
+
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use clap::Parser;
+use companion::config::Args;
+use companion::run::{StartError, run};
+
+static SHUTDOWN: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn request_shutdown(_signal: i32) {
+    SHUTDOWN.store(true, Ordering::Relaxed);
+}
+
+fn main() -> ExitCode {
+    let settings = match Args::load(Args::parse()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("companion: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    install_signal_handlers();
+    match run(&settings, &SHUTDOWN) {
+        Ok(summary) => {
+            eprintln!(
+                "companion: stopped after {} decisions, {} stops; {} frames, {} dropped ({} truncated); {} sends failed",
+                summary.steps,
+                summary.stops,
+                summary.frames.frames,
+                summary.frames.invalid,
+                summary.frames.truncated,
+                summary.send_failures
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e @ StartError::Model(_)) => {
+            eprintln!("companion: refusing to start: {e}");
+            ExitCode::from(3)
+        }
+        Err(e) => {
+            eprintln!("companion: cannot start: {e}");
+            ExitCode::from(4)
+        }
+    }
+}
+
+/// SIGINT and SIGTERM (systemd's stop) end the loop cleanly: a last stop setpoint goes out.
+fn install_signal_handlers() {
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGINT, request_shutdown as *const () as libc::sighandler_t);
+        libc::signal(libc::SIGTERM, request_shutdown as *const () as libc::sighandler_t);
+    }
+}

@@ -1,0 +1,126 @@
+//! The MAVLink messages the companion sends: its heartbeat, operator messages and body-frame
+//! velocity setpoints.
+
+use depthnav_contract::Action;
+use depthnav_contract::frames::flu_frd;
+use mavlink::dialects::common::{
+    HEARTBEAT_DATA, MavAutopilot, MavFrame, MavMessage, MavModeFlag, MavSeverity, MavState, MavType,
+    PositionTargetTypemask, SET_POSITION_TARGET_LOCAL_NED_DATA, STATUSTEXT_DATA,
+};
+
+/// MAV_COMP_ID_ONBOARD_COMPUTER: the component id a companion computer uses.
+pub const COMPANION_COMPONENT_ID: u8 = 191;
+
+/// ArduPilot's "velocity + yaw rate" type_mask: position, acceleration and yaw ignored.
+pub const TYPE_MASK_VELOCITY_YAW_RATE: u16 = 1479;
+
+/// A velocity command in MAVLink's BODY_NED frame: FRD axes (forward, right, down), heading-aligned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyVelocity {
+    /// Forward, m/s.
+    pub forward_mps: f32,
+    /// Right, m/s.
+    pub right_mps: f32,
+    /// Down, m/s (0 holds altitude).
+    pub down_mps: f32,
+    /// Yaw rate, rad/s, positive clockwise seen from above (MAVLink's sign).
+    pub yaw_rate_cw_rps: f32,
+}
+
+impl BodyVelocity {
+    /// Hover in place: zero velocity, zero yaw rate.
+    pub const STOP: Self = Self { forward_mps: 0.0, right_mps: 0.0, down_mps: 0.0, yaw_rate_cw_rps: 0.0 };
+
+    /// The command for a policy action (FLU, counter-clockwise yaw), with a vertical speed `down_mps`.
+    pub fn from_action(action: &Action, down_mps: f32) -> Self {
+        let [forward_mps, right_mps, _] = flu_frd([action.forward_mps, 0.0, 0.0]);
+        // Angular velocity maps between FLU and FRD like any body vector.
+        let [_, _, yaw_rate_cw_rps] = flu_frd([0.0, 0.0, action.yaw_rate_rps]);
+        Self { forward_mps, right_mps, down_mps, yaw_rate_cw_rps }
+    }
+}
+
+/// SET_POSITION_TARGET_LOCAL_NED in BODY_NED with velocity + yaw rate (type_mask 1479).
+// MAVLink deprecates BODY_NED for BODY_FRD, but ArduPilot accepts only BODY_NED (8) for this message.
+#[allow(deprecated)]
+pub fn setpoint(v: &BodyVelocity, target: (u8, u8), time_boot_ms: u32) -> MavMessage {
+    MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+        time_boot_ms,
+        target_system: target.0,
+        target_component: target.1,
+        coordinate_frame: MavFrame::MAV_FRAME_BODY_NED,
+        type_mask: PositionTargetTypemask::from_bits_retain(TYPE_MASK_VELOCITY_YAW_RATE),
+        vx: v.forward_mps,
+        vy: v.right_mps,
+        vz: v.down_mps,
+        yaw_rate: v.yaw_rate_cw_rps,
+        ..Default::default()
+    })
+}
+
+/// The companion's 1 Hz heartbeat as an onboard controller.
+pub fn heartbeat(active: bool) -> MavMessage {
+    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        custom_mode: 0,
+        mavtype: MavType::MAV_TYPE_ONBOARD_CONTROLLER,
+        autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+        base_mode: MavModeFlag::empty(),
+        system_status: if active { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
+        mavlink_version: 3,
+    })
+}
+
+/// A STATUSTEXT (at most 50 bytes are sent; longer text is cut).
+pub fn statustext(severity: u8, text: &str) -> MavMessage {
+    let severity = match severity {
+        0 => MavSeverity::MAV_SEVERITY_EMERGENCY,
+        1 => MavSeverity::MAV_SEVERITY_ALERT,
+        2 => MavSeverity::MAV_SEVERITY_CRITICAL,
+        3 => MavSeverity::MAV_SEVERITY_ERROR,
+        4 => MavSeverity::MAV_SEVERITY_WARNING,
+        5 => MavSeverity::MAV_SEVERITY_NOTICE,
+        6 => MavSeverity::MAV_SEVERITY_INFO,
+        _ => MavSeverity::MAV_SEVERITY_DEBUG,
+    };
+    let mut end = text.len().min(50);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    MavMessage::STATUSTEXT(STATUSTEXT_DATA { severity, text: text[..end].into(), id: 0, chunk_seq: 0 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use depthnav_contract::ACTIONS;
+
+    #[test]
+    fn left_turn_is_negative_mavlink_yaw_rate() {
+        // ACTIONS[0] turns left (counter-clockwise) at 0.5 rad/s.
+        let v = BodyVelocity::from_action(&ACTIONS[0], 0.0);
+        assert_eq!(v, BodyVelocity { forward_mps: 0.8, right_mps: 0.0, down_mps: 0.0, yaw_rate_cw_rps: -0.5 });
+        let v = BodyVelocity::from_action(&ACTIONS[9], 0.0);
+        assert_eq!(v.yaw_rate_cw_rps, 0.5);
+        assert_eq!(v.forward_mps, 0.4);
+    }
+
+    #[test]
+    #[allow(deprecated)]
+    fn setpoint_is_body_ned_velocity_and_yaw_rate() {
+        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) =
+            setpoint(&BodyVelocity::from_action(&ACTIONS[3], 0.0), (1, 1), 42)
+        else {
+            panic!("wrong message")
+        };
+        assert_eq!(m.type_mask.bits(), 1479);
+        assert_eq!(m.coordinate_frame, MavFrame::MAV_FRAME_BODY_NED);
+        assert_eq!((m.vx, m.vy, m.vz, m.yaw_rate), (0.8, 0.0, 0.0, 0.25));
+        assert_eq!((m.target_system, m.target_component), (1, 1));
+    }
+
+    #[test]
+    fn statustext_is_cut_at_a_char_boundary() {
+        let MavMessage::STATUSTEXT(m) = statustext(4, &"é".repeat(40)) else { panic!("wrong message") };
+        assert_eq!(m.text.to_str().unwrap().len(), 50);
+    }
+}

@@ -1,0 +1,285 @@
+//! The companion's control loop: depth frames in, decisions out, the safety supervisor in between.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use depthnav_contract::{ACTIONS, FrameStack, NUM_ACTIONS, ObservationSpec, action::argmax};
+
+use crate::autopilot::Autopilot;
+use crate::config::{DepthInput, Settings};
+use crate::decision_log::{Decision, DecisionLog};
+use crate::link::{self, LinkEvent, LinkWriter};
+use crate::messages::{self, BodyVelocity};
+use crate::model::{ModelError, QNetwork};
+use crate::safety::{Change, Command, Event, State, Supervisor};
+use crate::source::{DepthSource, Recorder, ReplaySource, SourceEvent, SourceStats, UdpSource};
+
+/// Longest the loop blocks on the depth source, so heartbeats and stops stay on time.
+const POLL: Duration = Duration::from_millis(20);
+const HEARTBEAT_PERIOD: Duration = Duration::from_secs(1);
+/// Vertical speed limit and gain of the optional altitude hold.
+const ALTITUDE_MAX_MPS: f32 = 0.3;
+const ALTITUDE_GAIN_PER_S: f32 = 0.8;
+
+/// Why the companion cannot start.
+#[derive(Debug, thiserror::Error)]
+pub enum StartError {
+    /// The model is missing, unreadable or has the wrong interface.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The depth source, the link or a log file cannot be opened.
+    #[error("{what}: {source}")]
+    Io {
+        /// What was being opened.
+        what: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+}
+
+fn io_err(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> StartError {
+    let what = what.into();
+    move |source| StartError::Io { what, source }
+}
+
+/// Counts at the end of a run.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Summary {
+    /// Decisions taken (setpoints from the policy).
+    pub steps: u64,
+    /// Stop setpoints sent.
+    pub stops: u64,
+    /// Depth frames delivered and dropped.
+    pub frames: SourceStats,
+    /// Messages that could not be sent (link down).
+    pub send_failures: u64,
+}
+
+/// Loads everything, then flies until `shutdown` is set. Start-up failures return at once, before
+/// anything is sent.
+pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartError> {
+    let spec = ObservationSpec::DEFAULT;
+    let mut network = QNetwork::load(&settings.model, &spec)?;
+    let (input, output) = network.io_names();
+    eprintln!(
+        "companion: model {} loaded ({input} -> {output}, {} nodes after optimisation)",
+        settings.model.display(),
+        network.node_count()
+    );
+    let mut source: Box<dyn DepthSource> = match &settings.depth {
+        DepthInput::Udp(addr) => {
+            let mut udp = UdpSource::bind(*addr).map_err(io_err(format!("depth source udp {addr}")))?;
+            if let Some(path) = &settings.record_depth {
+                udp = udp.record_to(Recorder::create(path).map_err(io_err(format!("recording {}", path.display())))?);
+            }
+            eprintln!("companion: depth frames on udp {}", udp.local_addr().map_err(io_err("depth source"))?);
+            Box::new(udp)
+        }
+        DepthInput::Replay { path, speed } => {
+            eprintln!("companion: replaying {} at {speed}x", path.display());
+            Box::new(ReplaySource::open(path, *speed).map_err(io_err(format!("replay {}", path.display())))?)
+        }
+    };
+    let mut log = match &settings.decision_log {
+        Some(path) => Some(DecisionLog::create(path).map_err(io_err(format!("decision log {}", path.display())))?),
+        None => None,
+    };
+    let (mut writer, events) = link::open(&settings.mavlink, settings.system_id, settings.component_id)
+        .map_err(io_err(format!("mavlink {}", settings.mavlink)))?;
+    eprintln!(
+        "companion: autopilot link {} as {}/{}",
+        settings.mavlink, settings.system_id, settings.component_id
+    );
+
+    let start = Instant::now();
+    let seconds = |t: Instant| t.duration_since(start).as_secs_f64();
+    let frame_timeout_s = settings.frame_timeout.as_secs_f64();
+    let mut supervisor = Supervisor::new(frame_timeout_s);
+    let mut pacer = crate::pacing::Pacer::new(settings.policy_period_s);
+    let mut stack = FrameStack::new(spec);
+    let mut observation = vec![0.0f32; spec.observation_len()];
+    let mut q = [0.0f32; NUM_ACTIONS];
+    let mut autopilot = Autopilot::default();
+    let mut summary = Summary::default();
+    let stop_period = Duration::from_secs_f64(settings.policy_period_s);
+    let mut next_heartbeat = start;
+    let mut next_stop = start;
+    let mut next_status = start + settings.status_interval.unwrap_or(Duration::MAX / 4);
+    let mut replay_ended = false;
+
+    // Announces a state change and, on any change, restarts the stack: after a hold the policy sees
+    // fresh frames only, as at an episode start.
+    let on_change = |change: Option<Change>,
+                         writer: &mut LinkWriter,
+                         stack: &mut FrameStack,
+                         pacer: &mut crate::pacing::Pacer,
+                         next_stop: &mut Instant| {
+        let Some(change) = change else { return };
+        let (severity, text) = change.announcement(frame_timeout_s);
+        eprintln!("companion: {:?} -> {:?}: {text}", change.from, change.to);
+        writer.send(&messages::statustext(severity, &text));
+        stack.clear();
+        pacer.reset();
+        *next_stop = Instant::now();
+    };
+
+    while !shutdown.load(Ordering::Relaxed) {
+        let now = Instant::now();
+        while let Ok(event) = events.try_recv() {
+            match event {
+                LinkEvent::Message(header, msg) => autopilot.on_message(&header, &msg, Instant::now()),
+                LinkEvent::Up(name) => eprintln!("companion: link up ({name})"),
+                LinkEvent::Down(why) => eprintln!("companion: link down ({why}), retrying"),
+            }
+        }
+        if now >= next_heartbeat {
+            writer.send(&messages::heartbeat(supervisor.command() != Command::Silent));
+            next_heartbeat = (next_heartbeat + HEARTBEAT_PERIOD).max(now);
+        }
+        let vehicle = autopilot.vehicle(now, settings.heartbeat_timeout);
+        let out = supervisor.handle(Event::Vehicle(vehicle), seconds(now));
+        on_change(out.change, &mut writer, &mut stack, &mut pacer, &mut next_stop);
+        let out = supervisor.handle(Event::Tick, seconds(now));
+        on_change(out.change, &mut writer, &mut stack, &mut pacer, &mut next_stop);
+
+        if supervisor.command() == Command::Stop
+            && now >= next_stop
+            && let Some(target) = autopilot.target
+        {
+            writer.send(&messages::setpoint(&BodyVelocity::STOP, target, millis(start)));
+            summary.stops += 1;
+            next_stop = now + stop_period;
+        }
+        if now >= next_status {
+            let s = source.stats();
+            eprintln!(
+                "companion: {:?}; autopilot {}; steps {}, stops {}; frames {} ok {} bad",
+                supervisor.state(),
+                autopilot.describe(),
+                summary.steps,
+                summary.stops,
+                s.frames,
+                s.invalid
+            );
+            next_status = now + settings.status_interval.unwrap_or(Duration::MAX / 4);
+        }
+
+        let event = match source.next_frame(POLL) {
+            Ok(e) => e,
+            Err(e) => {
+                // A source that fails is a stream that stopped: the frame timeout handles it.
+                eprintln!("companion: depth source error: {e}");
+                std::thread::sleep(POLL);
+                continue;
+            }
+        };
+        match event {
+            SourceEvent::Frame(received) => {
+                let ts = received.frame.timestamp_us;
+                let out = supervisor.handle(Event::Frame { timestamp_us: ts }, seconds(received.at));
+                on_change(out.change, &mut writer, &mut stack, &mut pacer, &mut next_stop);
+                let Some(target) = autopilot.target else { continue };
+                if !out.use_frame || !pacer.is_decision(ts) {
+                    continue;
+                }
+                if let Err(e) = stack.push_image(&received.frame.image) {
+                    eprintln!("companion: frame {} unusable: {e}", received.frame.counter);
+                    let out = supervisor.handle(Event::BadFrame("size"), seconds(Instant::now()));
+                    on_change(out.change, &mut writer, &mut stack, &mut pacer, &mut next_stop);
+                    continue;
+                }
+                stack.write_observation(&mut observation);
+                let infer_start = Instant::now();
+                let result = network.q_values(&observation, &mut q);
+                let inference_us = infer_start.elapsed().as_micros() as u64;
+                let choice = match result {
+                    Ok(()) if q.iter().all(|v| v.is_finite()) => argmax(&q),
+                    Ok(()) => None,
+                    Err(e) => {
+                        eprintln!("companion: {e}");
+                        None
+                    }
+                };
+                let Some(action) = choice else {
+                    let out = supervisor.handle(Event::InferenceFailed, seconds(Instant::now()));
+                    on_change(out.change, &mut writer, &mut stack, &mut pacer, &mut next_stop);
+                    continue;
+                };
+                let down = vertical_speed(settings.hold_altitude_m, autopilot.altitude_m);
+                let velocity = BodyVelocity::from_action(&ACTIONS[action], down);
+                writer.send(&messages::setpoint(&velocity, target, millis(start)));
+                let frame_to_setpoint_us = received.at.elapsed().as_micros() as u64;
+                summary.steps += 1;
+                if let Some(l) = &mut log {
+                    let decision = Decision {
+                        wall_s: seconds(Instant::now()),
+                        frame_timestamp_us: ts,
+                        frame_counter: received.frame.counter,
+                        action,
+                        q,
+                        inference_us,
+                        frame_to_setpoint_us,
+                    };
+                    if let Err(e) = l.write(&decision) {
+                        eprintln!("companion: decision log: {e} (logging stopped)");
+                        log = None;
+                    }
+                }
+                if settings.max_steps.is_some_and(|n| summary.steps >= n) {
+                    let out = supervisor.handle(Event::StepsDone, seconds(Instant::now()));
+                    on_change(out.change, &mut writer, &mut stack, &mut pacer, &mut next_stop);
+                }
+            }
+            SourceEvent::Invalid(e) => {
+                eprintln!("companion: dropped depth frame: {e}");
+                let out = supervisor.handle(Event::BadFrame(e.kind()), seconds(Instant::now()));
+                on_change(out.change, &mut writer, &mut stack, &mut pacer, &mut next_stop);
+            }
+            SourceEvent::Timeout => {}
+            SourceEvent::End => {
+                if !replay_ended {
+                    eprintln!("companion: replay finished");
+                    replay_ended = true;
+                }
+            }
+        }
+    }
+    if supervisor.state() != State::Idle(crate::safety::Idle::NoHeartbeat)
+        && let Some(target) = autopilot.target
+        && supervisor.command() != Command::Silent
+    {
+        // Leave the vehicle hovering rather than on its last velocity until GUID_TIMEOUT.
+        writer.send(&messages::setpoint(&BodyVelocity::STOP, target, millis(start)));
+        writer.send(&messages::statustext(4, "Companion: shutting down, stop"));
+    }
+    summary.frames = source.stats();
+    summary.send_failures = writer.dropped;
+    Ok(summary)
+}
+
+/// Milliseconds since `start`, for time_boot_ms.
+fn millis(start: Instant) -> u32 {
+    start.elapsed().as_millis() as u32
+}
+
+/// Down speed (m/s) toward `target_m` from `altitude_m`, or 0 (the autopilot holds) without both.
+fn vertical_speed(target_m: Option<f32>, altitude_m: Option<f32>) -> f32 {
+    match (target_m, altitude_m) {
+        (Some(target), Some(alt)) => (ALTITUDE_GAIN_PER_S * (alt - target)).clamp(-ALTITUDE_MAX_MPS, ALTITUDE_MAX_MPS),
+        _ => 0.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn altitude_hold_climbs_when_low_and_is_bounded() {
+        assert_eq!(vertical_speed(None, Some(1.0)), 0.0);
+        assert_eq!(vertical_speed(Some(1.5), None), 0.0);
+        assert!(vertical_speed(Some(1.5), Some(1.4)) < 0.0, "below target: negative down speed");
+        assert_eq!(vertical_speed(Some(1.5), Some(0.0)), -ALTITUDE_MAX_MPS);
+        assert_eq!(vertical_speed(Some(1.5), Some(9.0)), ALTITUDE_MAX_MPS);
+    }
+}

@@ -1,0 +1,144 @@
+//! The column-wise caster: 2D rays against prism footprints, then a height test per row.
+
+use crate::map::{Footprint, Prism};
+
+/// One prism as seen from a sensor position, precomputed once per frame.
+#[derive(Debug, Clone, Copy)]
+enum Local {
+    /// Centre relative to the sensor, and `|c|² − r²`.
+    Circle { rel: [f32; 2], c: f32 },
+    /// Sensor position in the rectangle's frame, its rotation, and half-extents.
+    Rect { origin: [f32; 2], cos: f32, sin: f32, half: [f32; 2] },
+}
+
+/// Where a horizontal ray is inside a prism's footprint: `[enter, exit]` in metres along the ray.
+#[derive(Debug, Clone, Copy)]
+pub struct Interval {
+    /// Horizontal distance where the ray enters the footprint (0 if it starts inside), m.
+    pub enter: f32,
+    /// Horizontal distance where it leaves, m.
+    pub exit: f32,
+    /// Bottom of the prism, m above the floor.
+    pub z_min: f32,
+    /// Top of the prism, m above the floor.
+    pub z_max: f32,
+    /// Index of the prism in the world's list.
+    pub prism: u32,
+}
+
+/// Reusable per-frame state of the caster: no allocation once warmed up.
+#[derive(Debug, Clone, Default)]
+pub struct ColumnCaster {
+    locals: Vec<(Local, f32, f32)>,
+    intervals: Vec<Interval>,
+}
+
+impl ColumnCaster {
+    /// Prepares the prisms for rays from `origin` (x, y, m).
+    pub fn begin(&mut self, prisms: &[Prism], origin: [f32; 2]) {
+        self.locals.clear();
+        for p in prisms {
+            let local = match p.footprint {
+                Footprint::Circle { center, radius } => {
+                    let rel = [center[0] - origin[0], center[1] - origin[1]];
+                    Local::Circle { rel, c: rel[0] * rel[0] + rel[1] * rel[1] - radius * radius }
+                }
+                Footprint::Rect { center, half, yaw } => {
+                    let (sin, cos) = yaw.sin_cos();
+                    let (dx, dy) = (origin[0] - center[0], origin[1] - center[1]);
+                    Local::Rect {
+                        origin: [cos * dx + sin * dy, -sin * dx + cos * dy],
+                        cos,
+                        sin,
+                        half,
+                    }
+                }
+            };
+            self.locals.push((local, p.z_min, p.z_max));
+        }
+    }
+
+    /// Footprint intervals along the unit horizontal direction `dir`, sorted by entry distance,
+    /// closer than `max_dist` m.
+    pub fn intervals(&mut self, dir: [f32; 2], max_dist: f32) -> &[Interval] {
+        self.intervals.clear();
+        for (i, &(local, z_min, z_max)) in self.locals.iter().enumerate() {
+            if let Some((enter, exit)) = local.intersect(dir)
+                && enter < max_dist
+            {
+                self.intervals.push(Interval { enter, exit, z_min, z_max, prism: i as u32 });
+            }
+        }
+        self.intervals.sort_unstable_by(|a, b| a.enter.total_cmp(&b.enter));
+        &self.intervals
+    }
+
+    /// The nearest hit, in horizontal metres, of a ray through the intervals of the last
+    /// [`Self::intervals`] call climbing `slope` m per horizontal metre from height `z0`; also
+    /// the floor (z = 0) and the ceiling. `None` if nothing is hit before `max_dist`.
+    pub fn first_hit(&self, z0: f32, slope: f32, ceiling: f32, max_dist: f32) -> Option<f32> {
+        let mut best = max_dist;
+        if slope < 0.0 {
+            best = best.min(-z0 / slope);
+        } else if slope > 0.0 {
+            best = best.min((ceiling - z0) / slope);
+        }
+        for iv in &self.intervals {
+            if iv.enter >= best {
+                break;
+            }
+            // The stretch of the ray whose height lies within the prism's.
+            let (lo, hi) = if slope == 0.0 {
+                if z0 < iv.z_min || z0 > iv.z_max {
+                    continue;
+                }
+                (f32::NEG_INFINITY, f32::INFINITY)
+            } else {
+                let (a, b) = ((iv.z_min - z0) / slope, (iv.z_max - z0) / slope);
+                (a.min(b), a.max(b))
+            };
+            let enter = iv.enter.max(lo);
+            if enter <= iv.exit.min(hi) {
+                best = best.min(enter);
+            }
+        }
+        (best < max_dist).then_some(best)
+    }
+}
+
+impl Local {
+    /// Entry and exit distance of the ray from the sensor along unit `dir`, if it meets the footprint
+    /// ahead of the sensor.
+    #[inline]
+    fn intersect(&self, dir: [f32; 2]) -> Option<(f32, f32)> {
+        match *self {
+            Local::Circle { rel, c } => {
+                let b = rel[0] * dir[0] + rel[1] * dir[1];
+                let disc = b * b - c;
+                if disc < 0.0 {
+                    return None;
+                }
+                let root = disc.sqrt();
+                let exit = b + root;
+                (exit >= 0.0).then(|| ((b - root).max(0.0), exit))
+            }
+            Local::Rect { origin, cos, sin, half } => {
+                let d = [cos * dir[0] + sin * dir[1], -sin * dir[0] + cos * dir[1]];
+                let (mut enter, mut exit) = (0.0f32, f32::INFINITY);
+                for k in 0..2 {
+                    if d[k].abs() < 1e-9 {
+                        if origin[k].abs() > half[k] {
+                            return None;
+                        }
+                    } else {
+                        let inv = 1.0 / d[k];
+                        let (t1, t2) = ((-half[k] - origin[k]) * inv, (half[k] - origin[k]) * inv);
+                        enter = enter.max(t1.min(t2));
+                        exit = exit.min(t1.max(t2));
+                    }
+                }
+                (enter <= exit).then_some((enter, exit))
+            }
+        }
+    }
+}

@@ -1,0 +1,86 @@
+//! The same world, seed and commands give a bit-identical trajectory, sensors included (noise on),
+//! and a clone taken mid-flight continues exactly like the original.
+
+use std::sync::Arc;
+
+use depthnav_contract::ACTIONS;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sitl::map::{Arena, Map, Obstacle, ObstacleShape, Spawn};
+use sitl::sensors::NoiseConfig;
+use sitl::sim::{SimConfig, Simulator};
+use sitl::vehicle::Setpoint;
+use sitl::world::World;
+
+fn world() -> Arc<World> {
+    Arc::new(World::from_map(Map {
+        name: "determinism".into(),
+        arena: Arena { size_x: 10.0, size_y: 10.0, ceiling: 3.0 },
+        spawn: Spawn { position: [0.0, 0.0], altitude: 1.5, yaw: None },
+        obstacles: vec![Obstacle {
+            name: "post".into(),
+            shape: ObstacleShape::Cylinder { center: [3.0, 0.5], radius: 0.3, height: 3.0 },
+            line: 0,
+        }],
+    }))
+}
+
+/// Flies 40 seeded random actions and records every state bit, depth pixel and lidar range.
+fn fly(sim: &mut Simulator, seed: u64) -> Vec<u32> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut trace = Vec::new();
+    for _ in 0..40 {
+        let a = ACTIONS[rng.random_range(0..ACTIONS.len())];
+        sim.set_setpoint(Setpoint::body(a.forward_mps, a.yaw_rate_rps, 1.5));
+        sim.step(0.2);
+        let s = sim.state().clone();
+        trace.extend(s.position.iter().chain(s.velocity.iter()).map(|v| v.to_bits()));
+        trace.extend(s.attitude.coords.iter().map(|v| v.to_bits()));
+        trace.extend(sim.depth_frame().data.iter().map(|v| v.to_bits()));
+        trace.push(sim.lidar_min_m().to_bits());
+    }
+    trace
+}
+
+fn noisy() -> SimConfig {
+    SimConfig {
+        noise: NoiseConfig { depth_std_m: 0.01, depth_dropout: 0.02, depth_latency_frames: 1, lidar_std_m: 0.02 },
+        ..SimConfig::default()
+    }
+}
+
+#[test]
+fn same_seed_same_trajectory_bit_for_bit() {
+    let mut a = Simulator::new(world(), noisy(), 1);
+    let mut b = Simulator::new(world(), noisy(), 1);
+    a.reset_hovering([0.0, 0.0], 1.5, 0.4, 99);
+    b.reset_hovering([0.0, 0.0], 1.5, 0.4, 99);
+    assert_eq!(fly(&mut a, 5), fly(&mut b, 5));
+}
+
+#[test]
+fn a_different_noise_seed_changes_the_sensors() {
+    let mut a = Simulator::new(world(), noisy(), 1);
+    let mut b = Simulator::new(world(), noisy(), 1);
+    a.reset_hovering([0.0, 0.0], 1.5, 0.4, 99);
+    b.reset_hovering([0.0, 0.0], 1.5, 0.4, 100);
+    assert_ne!(fly(&mut a, 5), fly(&mut b, 5));
+}
+
+#[test]
+fn a_clone_continues_like_the_original() {
+    let mut a = Simulator::new(world(), noisy(), 1);
+    a.reset_hovering([0.0, 0.0], 1.5, 0.4, 3);
+    fly(&mut a, 8);
+    let mut b = a.clone();
+    assert_eq!(fly(&mut a, 9), fly(&mut b, 9));
+}
+
+#[test]
+fn reset_makes_an_episode_repeatable() {
+    let mut sim = Simulator::new(world(), noisy(), 1);
+    sim.reset_hovering([0.0, 0.0], 1.5, -1.0, 4);
+    let first = fly(&mut sim, 2);
+    sim.reset_hovering([0.0, 0.0], 1.5, -1.0, 4);
+    assert_eq!(first, fly(&mut sim, 2));
+}

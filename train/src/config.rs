@@ -1,0 +1,271 @@
+//! Every hyperparameter of a training run, in one struct: clap flags with these docs as `--help`,
+//! overridable by a TOML file (`train run --config FILE`; flags given on the command line win).
+
+use std::path::{Path, PathBuf};
+
+use clap::parser::ValueSource;
+use depthnav_contract::ObservationSpec;
+use serde::{Deserialize, Serialize};
+
+use crate::env::TaskConfig;
+use crate::net::NetShape;
+
+/// The D3QN training run.
+#[derive(Debug, Clone, PartialEq, clap::Args, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    /// Name of the experiment, the first part of the run directory's name.
+    #[arg(long, default_value_t = Config::default().exp_name)]
+    pub exp_name: String,
+    /// Seed of every random choice: weights, exploration, spawns, replay sampling.
+    #[arg(long, default_value_t = Config::default().seed)]
+    pub seed: u64,
+    /// Map the agent trains on.
+    #[arg(long, default_value = Config::default().train_map.into_os_string())]
+    pub train_map: PathBuf,
+    /// Maps of the periodic evaluation (greedy policy, map centre, random heading).
+    #[arg(long, value_delimiter = ',', default_values_os_t = Config::default().eval_maps)]
+    pub eval_maps: Vec<PathBuf>,
+    /// Simulated worlds stepped side by side; their observations go through the network as one batch.
+    #[arg(long, default_value_t = Config::default().num_envs)]
+    pub num_envs: usize,
+    /// Environment steps of the whole run, all worlds together.
+    #[arg(long, default_value_t = Config::default().total_steps)]
+    pub total_steps: usize,
+    /// Adam learning rate.
+    #[arg(long, default_value_t = Config::default().learning_rate)]
+    pub learning_rate: f64,
+    /// Transitions the replay buffer holds.
+    #[arg(long, default_value_t = Config::default().buffer_size)]
+    pub buffer_size: usize,
+    /// Discount factor.
+    #[arg(long, default_value_t = Config::default().gamma)]
+    pub gamma: f32,
+    /// Environment steps between copies of the online network into the target network.
+    #[arg(long, default_value_t = Config::default().target_network_frequency)]
+    pub target_network_frequency: usize,
+    /// Transitions per gradient update.
+    #[arg(long, default_value_t = Config::default().batch_size)]
+    pub batch_size: usize,
+    /// Exploration epsilon at the start.
+    #[arg(long, default_value_t = Config::default().start_e)]
+    pub start_e: f32,
+    /// Exploration epsilon at the end of the schedule.
+    #[arg(long, default_value_t = Config::default().end_e)]
+    pub end_e: f32,
+    /// Share of `total_steps` over which epsilon falls linearly from `start_e` to `end_e`.
+    #[arg(long, default_value_t = Config::default().exploration_fraction)]
+    pub exploration_fraction: f32,
+    /// Environment steps of random play before learning starts.
+    #[arg(long, default_value_t = Config::default().learning_starts)]
+    pub learning_starts: usize,
+    /// Environment steps per gradient update.
+    #[arg(long, default_value_t = Config::default().train_frequency)]
+    pub train_frequency: usize,
+    /// Largest L2 norm of each parameter's gradient (burn clips per parameter tensor).
+    #[arg(long, default_value_t = Config::default().max_grad_norm)]
+    pub max_grad_norm: f32,
+    /// Huber loss threshold between its quadratic and linear parts.
+    #[arg(long, default_value_t = Config::default().huber_delta)]
+    pub huber_delta: f32,
+    /// Output channels of the three convolutions, comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = Config::default().conv_channels)]
+    pub conv_channels: Vec<usize>,
+    /// Width of the hidden fully connected layer.
+    #[arg(long, default_value_t = Config::default().hidden)]
+    pub hidden: usize,
+    /// Environment steps between periodic evaluations (0 = none).
+    #[arg(long, default_value_t = Config::default().eval_every)]
+    pub eval_every: usize,
+    /// Episodes per map in a periodic evaluation.
+    #[arg(long, default_value_t = Config::default().eval_episodes)]
+    pub eval_episodes: usize,
+    /// Seconds of wall time between checkpoints (one is also written at the end).
+    #[arg(long, default_value_t = Config::default().checkpoint_every_s)]
+    pub checkpoint_every_s: u64,
+    /// Directory that holds one directory per run.
+    #[arg(long, default_value = Config::default().runs_dir.into_os_string())]
+    pub runs_dir: PathBuf,
+    /// Steps after which an episode is truncated (a success).
+    #[arg(long, default_value_t = Config::default().max_steps)]
+    pub max_steps: usize,
+    /// Nearest lidar return below which the turning reward applies, m.
+    #[arg(long, default_value_t = Config::default().turn_zone_m)]
+    pub turn_zone_m: f32,
+    /// Reward of a collision.
+    #[arg(long, default_value_t = Config::default().collision_reward, allow_negative_numbers = true)]
+    pub collision_reward: f32,
+    /// Chance that a training episode starts at a random free point instead of the map centre.
+    #[arg(long, default_value_t = Config::default().random_spawn_prob)]
+    pub random_spawn_prob: f32,
+    /// Clearance of a random spawn from obstacles and walls, m.
+    #[arg(long, default_value_t = Config::default().spawn_clearance_m)]
+    pub spawn_clearance_m: f32,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        let task = TaskConfig::default();
+        Self {
+            exp_name: "d3qn".into(),
+            seed: 1,
+            train_map: "maps/train.toml".into(),
+            eval_maps: vec!["maps/train.toml".into(), "maps/map_b.toml".into()],
+            num_envs: 4,
+            total_steps: 200_000,
+            learning_rate: 2.5e-4,
+            buffer_size: 100_000,
+            gamma: 0.99,
+            target_network_frequency: 2_000,
+            batch_size: 64,
+            start_e: 1.0,
+            end_e: 0.02,
+            exploration_fraction: 0.3,
+            learning_starts: 5_000,
+            train_frequency: 4,
+            max_grad_norm: 10.0,
+            huber_delta: 1.0,
+            conv_channels: vec![16, 32, 32],
+            hidden: 256,
+            eval_every: 20_000,
+            eval_episodes: 5,
+            checkpoint_every_s: 180,
+            runs_dir: "runs".into(),
+            max_steps: task.max_steps,
+            turn_zone_m: task.turn_zone_m,
+            collision_reward: task.collision_reward,
+            random_spawn_prob: 0.5,
+            spawn_clearance_m: task.spawn_clearance_m,
+        }
+    }
+}
+
+/// Why a configuration cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The TOML file cannot be read.
+    #[error("cannot read config {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed or names an unknown field or a wrong type.
+    #[error("bad config {path}: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, from the TOML parser.
+        message: String,
+    },
+    /// A value out of range.
+    #[error("bad config: {0}")]
+    Invalid(String),
+}
+
+impl Config {
+    /// `self` (defaults and command-line flags) with the keys of the TOML file at `path` laid over
+    /// it, except those whose flag `matches` shows was given on the command line.
+    pub fn with_file(&self, path: &Path, matches: &clap::ArgMatches) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io { path: path.into(), source })?;
+        let parse_err = |e: &dyn std::fmt::Display| ConfigError::Parse { path: path.into(), message: e.to_string() };
+        let file: toml::Table = text.parse().map_err(|e| parse_err(&e))?;
+        let mut merged = toml::Table::try_from(self).map_err(|e| parse_err(&e))?;
+        let known: Vec<String> = matches.ids().map(|id| id.as_str().to_owned()).collect();
+        for (key, value) in file {
+            let from_cli = known.contains(&key) && matches.value_source(&key) == Some(ValueSource::CommandLine);
+            if !from_cli {
+                merged.insert(key, value);
+            }
+        }
+        let config: Config = merged.try_into().map_err(|e: toml::de::Error| parse_err(&e))?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Reads a config written by [`Config::to_toml`] (a checkpoint's).
+    pub fn from_toml_file(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io { path: path.into(), source })?;
+        let config: Config =
+            toml::from_str(&text).map_err(|e| ConfigError::Parse { path: path.into(), message: e.to_string() })?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// The config as TOML, every field written.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a config always serialises")
+    }
+
+    /// Checks ranges that would otherwise fail deep inside the run.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |m: &str| Err(ConfigError::Invalid(m.into()));
+        if self.conv_channels.len() != 3 || self.conv_channels.contains(&0) {
+            return bad("conv_channels must be three positive numbers");
+        }
+        if self.num_envs == 0 || self.batch_size == 0 || self.hidden == 0 || self.train_frequency == 0 {
+            return bad("num_envs, batch_size, hidden and train_frequency must be positive");
+        }
+        if self.buffer_size < self.batch_size {
+            return bad("buffer_size must hold at least one batch");
+        }
+        if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.random_spawn_prob) {
+            return bad("gamma and random_spawn_prob must lie in [0, 1]");
+        }
+        if !(self.learning_rate > 0.0) || self.max_steps == 0 || self.target_network_frequency == 0 {
+            return bad("learning_rate, max_steps and target_network_frequency must be positive");
+        }
+        Ok(())
+    }
+
+    /// The task (reward and episode) settings.
+    pub fn task(&self) -> TaskConfig {
+        TaskConfig {
+            max_steps: self.max_steps,
+            turn_zone_m: self.turn_zone_m,
+            collision_reward: self.collision_reward,
+            random_spawn_prob: self.random_spawn_prob,
+            spawn_clearance_m: self.spawn_clearance_m,
+        }
+    }
+
+    /// The network architecture for the shared observation spec.
+    pub fn net_shape(&self) -> NetShape {
+        let c = &self.conv_channels;
+        NetShape::for_spec(&ObservationSpec::DEFAULT, [c[0], c[1], c[2]], self.hidden)
+    }
+
+    /// Epsilon after `step` environment steps: linear from `start_e` to `end_e`, then flat.
+    pub fn epsilon(&self, step: usize) -> f32 {
+        let span = self.exploration_fraction * self.total_steps as f32;
+        if span <= 0.0 {
+            return self.end_e;
+        }
+        let t = (step as f32 / span).min(1.0);
+        self.start_e + t * (self.end_e - self.start_e)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn epsilon_falls_linearly_then_stays() {
+        let c = Config { total_steps: 1000, exploration_fraction: 0.5, start_e: 1.0, end_e: 0.1, ..Config::default() };
+        assert_eq!(c.epsilon(0), 1.0);
+        assert!((c.epsilon(250) - 0.55).abs() < 1e-6);
+        assert!((c.epsilon(500) - 0.1).abs() < 1e-6);
+        assert!((c.epsilon(900) - 0.1).abs() < 1e-6);
+    }
+
+    #[test]
+    fn toml_round_trips_and_rejects_unknown_keys() {
+        let c = Config::default();
+        let back: Config = toml::from_str(&c.to_toml()).unwrap();
+        assert_eq!(back, c);
+        assert!(toml::from_str::<Config>("learning_rat = 0.1").is_err());
+        assert!(Config { conv_channels: vec![8, 8], ..c }.validate().is_err());
+    }
+}

@@ -1,0 +1,408 @@
+//! D3QN (dueling double DQN), top to bottom, in the manner of CleanRL's `dqn.py`.
+//!
+//! Several worlds are stepped side by side; their observations go through the online network as
+//! one batch. Every `train_frequency` environment steps, one minibatch from the replay buffer
+//! takes one Adam step on the Huber loss between `Q(s, a)` and the double-DQN target
+//! `r + γ (1 − terminated) Q_target(s', argmax_a' Q_online(s', a'))`. Truncation at the step
+//! limit is not termination: those transitions still bootstrap. The target network is a copy of
+//! the online one, refreshed every `target_network_frequency` steps.
+
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use burn::module::Module;
+use burn::nn::loss::{HuberLossConfig, Reduction};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, grad_clipping::GradientClippingConfig};
+use burn::tensor::{Device, Int, Tensor, TensorData};
+use depthnav_contract::NUM_ACTIONS;
+use depthnav_contract::action::argmax;
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::checkpoint::{self, CheckpointError, RunState};
+use crate::config::Config;
+use crate::env::Env;
+use crate::net::{NetShape, QNet, observations_tensor};
+use crate::replay::{Batch, ReplayBuffer};
+
+/// Why a run stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// Writing logs or the run directory failed.
+    #[error("run directory {path}: {source}")]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A checkpoint could not be written or resumed from.
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+}
+
+/// Figures of one periodic evaluation on one map.
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalPoint {
+    /// Environment steps when it ran.
+    pub global_step: usize,
+    /// Index of the map in `eval_maps`.
+    pub map: usize,
+    /// Episodes that reached the step limit, as a share.
+    pub success_rate: f32,
+    /// Mean episode length, steps.
+    pub mean_steps: f32,
+    /// Mean episode return.
+    pub mean_return: f32,
+}
+
+/// What a finished (or stopped) run reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// The run directory.
+    pub run_dir: PathBuf,
+    /// Environment steps taken.
+    pub global_step: usize,
+    /// Episodes finished.
+    pub episodes: usize,
+    /// Gradient updates done.
+    pub updates: usize,
+    /// Wall time over all resumes, s.
+    pub wall_s: f64,
+    /// The last periodic evaluation, per map.
+    pub last_eval: Vec<EvalPoint>,
+}
+
+/// Buffered CSV logs of a run (appended, so a resumed run continues them).
+struct Logs {
+    episodes: File,
+    updates: File,
+    eval: File,
+}
+
+fn open_log(dir: &Path, name: &str, header: &str) -> Result<File, TrainError> {
+    let path = dir.join(name);
+    let fresh = !path.exists();
+    let mut f = File::options()
+        .create(true)
+        .append(true)
+        .open(&path)
+        .map_err(|source| TrainError::Io { path: path.clone(), source })?;
+    if fresh {
+        writeln!(f, "{header}").map_err(|source| TrainError::Io { path, source })?;
+    }
+    Ok(f)
+}
+
+/// Greedy actions for `n` observations under `net` (no gradient).
+fn greedy_actions(net: &QNet, obs: &[f32], n: usize, shape: &NetShape, device: &Device, out: &mut [usize]) {
+    let q = net.forward(observations_tensor(obs, n, shape, device));
+    let q = q.into_data().to_vec::<f32>().expect("f32 Q-values");
+    for (a, row) in out.iter_mut().zip(q.chunks(NUM_ACTIONS)) {
+        *a = argmax(row).unwrap_or(0);
+    }
+}
+
+/// Runs greedy episodes of `net` on each of `envs` (one env per map) and returns their figures.
+pub fn evaluate<E: Env>(
+    net: &QNet,
+    envs: &mut [E],
+    episodes: usize,
+    seed: u64,
+    global_step: usize,
+    shape: &NetShape,
+    device: &Device,
+) -> Vec<EvalPoint> {
+    let mut points = Vec::new();
+    for (map, env) in envs.iter_mut().enumerate() {
+        // The same headings every evaluation, so points along the run compare.
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (map as u64 + 1) << 32);
+        let mut obs = vec![0.0; env.observation_len()];
+        let (mut successes, mut steps, mut ret) = (0, 0, 0.0);
+        for _ in 0..episodes {
+            env.reset(&mut rng, &mut obs);
+            let mut action = [0usize];
+            loop {
+                greedy_actions(net, &obs, 1, shape, device, &mut action);
+                let out = env.step(action[0], &mut obs);
+                if out.terminated || out.truncated {
+                    successes += out.truncated as usize;
+                    break;
+                }
+            }
+            steps += env.stats().steps;
+            ret += env.stats().return_;
+        }
+        let n = episodes.max(1) as f32;
+        points.push(EvalPoint {
+            global_step,
+            map,
+            success_rate: successes as f32 / n,
+            mean_steps: steps as f32 / n,
+            mean_return: ret / n,
+        });
+    }
+    points
+}
+
+/// Trains a policy on `envs` (as many as `config.num_envs`), evaluating on `eval_envs` (one per
+/// eval map) and writing logs and checkpoints to `run_dir`. With `resume`, continues from that
+/// checkpoint directory.
+pub fn train<E: Env>(
+    config: &Config,
+    mut envs: Vec<E>,
+    mut eval_envs: Vec<E>,
+    run_dir: &Path,
+    resume: Option<&Path>,
+    show_progress: bool,
+) -> Result<Summary, TrainError> {
+    assert!(!envs.is_empty(), "training needs at least one environment");
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| TrainError::Io { path, source }
+    };
+    std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
+    let config_path = run_dir.join("config.toml");
+    std::fs::write(&config_path, config.to_toml()).map_err(io(&config_path))?;
+
+    // TRY NOT TO MODIFY: seeding, devices, networks, optimizer
+    let device = Device::flex();
+    device.seed(config.seed);
+    let ad_device = device.clone().autodiff();
+    let shape = config.net_shape();
+    let obs_len = shape.input_len();
+    let mut optimizer: ModuleOptimizer = AdamConfig::new()
+        .with_grad_clipping(Some(GradientClippingConfig::Norm(config.max_grad_norm)))
+        .init();
+    let (mut online, mut target, mut state) = match resume {
+        Some(dir) => {
+            let (_, state) = checkpoint::load_meta(dir)?;
+            let online = checkpoint::load_net(dir, "online", config, &ad_device)?;
+            let target = checkpoint::load_net(dir, "target", config, &device)?;
+            optimizer = checkpoint::load_optimizer(dir, optimizer)?;
+            (online, target, state)
+        }
+        None => {
+            let online = QNet::new(&shape, &ad_device);
+            let target = online.valid();
+            (online, target, RunState::default())
+        }
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ state.global_step as u64);
+    let huber = HuberLossConfig::new(config.huber_delta).init();
+    let mut replay = ReplayBuffer::new(config.buffer_size, obs_len);
+    let mut batch = Batch::new(config.batch_size, obs_len);
+    let mut logs = Logs {
+        episodes: open_log(run_dir, "episodes.csv", "global_step,episode,return,length,success,distance_m,fast_share,epsilon")?,
+        updates: open_log(run_dir, "updates.csv", "global_step,update,loss,mean_q,updates_per_s,env_steps_per_s")?,
+        eval: open_log(run_dir, "eval.csv", "global_step,map,success_rate,mean_steps,mean_return")?,
+    };
+
+    let n_envs = envs.len();
+    let mut obs = vec![0.0f32; n_envs * obs_len];
+    let mut next_obs = vec![0.0f32; n_envs * obs_len];
+    let mut actions = vec![0usize; n_envs];
+    for (i, env) in envs.iter_mut().enumerate() {
+        env.reset(&mut rng, &mut obs[i * obs_len..(i + 1) * obs_len]);
+    }
+    let learning_restarts_at = state.global_step + config.learning_starts;
+    let started = Instant::now();
+    let wall_before = state.wall_s;
+    let mut last_checkpoint = Instant::now();
+    let mut recent: Vec<(f32, bool)> = Vec::new(); // (return, success) of the last 20 episodes
+    let mut last_eval = Vec::new();
+    let (mut last_loss, mut last_q) = (f32::NAN, f32::NAN);
+    let mut rate_clock = (Instant::now(), state.global_step, state.updates);
+    let (mut updates_per_s, mut steps_per_s) = (0.0f32, 0.0f32);
+
+    let bar = if show_progress { ProgressBar::new(config.total_steps as u64) } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} eta {eta} {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_position(state.global_step as u64);
+
+    while state.global_step < config.total_steps {
+        // ALGO LOGIC: epsilon-greedy action for every world, one network pass for all
+        let epsilon = config.epsilon(state.global_step);
+        let explore: Vec<bool> = (0..n_envs).map(|_| rng.random::<f32>() < epsilon).collect();
+        if explore.iter().any(|e| !e) {
+            greedy_actions(&online.valid(), &obs, n_envs, &shape, &device, &mut actions);
+        }
+        for (a, &e) in actions.iter_mut().zip(&explore) {
+            if e {
+                *a = rng.random_range(0..NUM_ACTIONS);
+            }
+        }
+
+        // TRY NOT TO MODIFY: step the worlds, record transitions and finished episodes
+        for (i, env) in envs.iter_mut().enumerate() {
+            let range = i * obs_len..(i + 1) * obs_len;
+            let out = env.step(actions[i], &mut next_obs[range.clone()]);
+            // A truncated transition keeps its real next observation: it bootstraps.
+            replay.push(&obs[range.clone()], actions[i], out.reward, &next_obs[range.clone()], out.terminated);
+            if out.terminated || out.truncated {
+                let s = env.stats();
+                let success = s.success(config.max_steps);
+                state.episodes += 1;
+                let fast = s.fast_steps as f32 / s.steps.max(1) as f32;
+                writeln!(
+                    logs.episodes,
+                    "{},{},{:.3},{},{},{:.2},{:.3},{:.4}",
+                    state.global_step, state.episodes, s.return_, s.steps, success as u8, s.distance_m, fast, epsilon
+                )
+                .map_err(io(run_dir))?;
+                recent.push((s.return_, success));
+                if recent.len() > 20 {
+                    recent.remove(0);
+                }
+                env.reset(&mut rng, &mut next_obs[range]);
+            }
+        }
+        // CRUCIAL step easy to overlook: the next observation becomes the current one.
+        std::mem::swap(&mut obs, &mut next_obs);
+        let step_before = state.global_step;
+        state.global_step += n_envs;
+
+        // ALGO LOGIC: training
+        if state.global_step > learning_restarts_at && replay.len() >= config.batch_size {
+            let due = state.global_step / config.train_frequency - step_before / config.train_frequency;
+            for _ in 0..due {
+                replay.sample(&mut rng, &mut batch);
+                let (loss, mean_q);
+                (online, loss, mean_q) =
+                    update(online, &target, &mut optimizer, &batch, config, &huber, &shape, &device, &ad_device);
+                state.updates += 1;
+                (last_loss, last_q) = (loss, mean_q);
+                if state.updates % 100 == 0 {
+                    writeln!(
+                        logs.updates,
+                        "{},{},{:.5},{:.3},{:.2},{:.1}",
+                        state.global_step, state.updates, loss, mean_q, updates_per_s, steps_per_s
+                    )
+                    .map_err(io(run_dir))?;
+                }
+            }
+            // Hard target update, once per `target_network_frequency` steps.
+            if state.global_step / config.target_network_frequency != step_before / config.target_network_frequency {
+                target = online.valid();
+            }
+        }
+
+        // Periodic evaluation.
+        if config.eval_every > 0
+            && !eval_envs.is_empty()
+            && state.global_step / config.eval_every != step_before / config.eval_every
+        {
+            last_eval = evaluate(
+                &online.valid(),
+                &mut eval_envs,
+                config.eval_episodes,
+                config.seed,
+                state.global_step,
+                &shape,
+                &device,
+            );
+            for p in &last_eval {
+                writeln!(
+                    logs.eval,
+                    "{},{},{:.3},{:.1},{:.2}",
+                    p.global_step, p.map, p.success_rate, p.mean_steps, p.mean_return
+                )
+                .map_err(io(run_dir))?;
+            }
+        }
+
+        // Live figures, about once a second.
+        let (t0, s0, u0) = rate_clock;
+        let dt = t0.elapsed().as_secs_f32();
+        if dt >= 1.0 {
+            steps_per_s = (state.global_step - s0) as f32 / dt;
+            updates_per_s = (state.updates - u0) as f32 / dt;
+            rate_clock = (Instant::now(), state.global_step, state.updates);
+            let n = recent.len().max(1) as f32;
+            let mean_ret = recent.iter().map(|r| r.0).sum::<f32>() / n;
+            let succ = recent.iter().filter(|r| r.1).count() as f32 / n;
+            let eval: String = last_eval.iter().map(|p| format!(" eval{}={:.0}%", p.map, 100.0 * p.success_rate)).collect();
+            bar.set_message(format!(
+                "ep {} ret {mean_ret:.1} succ {:.0}% eps {epsilon:.2} loss {last_loss:.3} q {last_q:.1} upd/s {updates_per_s:.1} sps {steps_per_s:.0}{eval}",
+                state.episodes,
+                100.0 * succ
+            ));
+            bar.set_position(state.global_step as u64);
+        }
+
+        // Checkpoint on a wall-clock period.
+        if last_checkpoint.elapsed().as_secs() >= config.checkpoint_every_s {
+            state.wall_s = wall_before + started.elapsed().as_secs_f64();
+            checkpoint::save(&run_dir.join("checkpoint"), config, &online.valid(), &target, &optimizer, &state)?;
+            for f in [&mut logs.episodes, &mut logs.updates, &mut logs.eval] {
+                f.flush().map_err(io(run_dir))?;
+            }
+            last_checkpoint = Instant::now();
+        }
+    }
+    bar.finish();
+    state.wall_s = wall_before + started.elapsed().as_secs_f64();
+    checkpoint::save(&run_dir.join("checkpoint"), config, &online.valid(), &target, &optimizer, &state)?;
+    Ok(Summary {
+        run_dir: run_dir.to_path_buf(),
+        global_step: state.global_step,
+        episodes: state.episodes,
+        updates: state.updates,
+        wall_s: state.wall_s,
+        last_eval,
+    })
+}
+
+/// One gradient step on one minibatch; returns the new online network, the loss and the mean
+/// `Q(s, a)` of the batch.
+#[allow(clippy::too_many_arguments)]
+pub fn update(
+    online: QNet,
+    target: &QNet,
+    optimizer: &mut ModuleOptimizer,
+    batch: &Batch,
+    config: &Config,
+    huber: &burn::nn::loss::HuberLoss,
+    shape: &NetShape,
+    device: &Device,
+    ad_device: &Device,
+) -> (QNet, f32, f32) {
+    let b = batch.size;
+    // ALGO LOGIC: double-DQN target, no gradient: the online net picks a', the target net scores it.
+    let next = observations_tensor(&batch.next_obs, b, shape, device);
+    let next_actions = online.valid().forward(next.clone()).argmax(1);
+    let next_q = target.forward(next).gather(1, next_actions);
+    let next_q = next_q.into_data().to_vec::<f32>().expect("f32 Q-values");
+    let y: Vec<f32> = (0..b)
+        .map(|k| batch.rewards[k] + config.gamma * (1.0 - batch.terminated[k]) * next_q[k])
+        .collect();
+
+    let obs = observations_tensor(&batch.obs, b, shape, ad_device);
+    let actions = Tensor::<2, Int>::from_data(TensorData::new(batch.actions.clone(), [b, 1]), ad_device);
+    let q_sa = online.forward(obs).gather(1, actions);
+    let y = Tensor::<2>::from_data(TensorData::new(y, [b, 1]), ad_device);
+    let loss = huber.forward(q_sa.clone(), y, Reduction::Mean);
+    let mean_q = q_sa.inner().mean().into_scalar_f32();
+    let loss_value = loss.clone().inner().into_scalar_f32();
+
+    let grads = GradientsParams::from_grads(loss.backward(), &online);
+    let online = optimizer.step(config.learning_rate, online, grads);
+    (online, loss_value, mean_q)
+}
+
+trait IntoScalarF32 {
+    fn into_scalar_f32(self) -> f32;
+}
+
+impl IntoScalarF32 for Tensor<1> {
+    fn into_scalar_f32(self) -> f32 {
+        self.into_data().to_vec::<f32>().expect("f32 scalar")[0]
+    }
+}

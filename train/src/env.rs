@@ -1,0 +1,279 @@
+//! The paper's MDP on the in-process simulator.
+//!
+//! One step holds one of the ten [`ACTIONS`] for [`POLICY_PERIOD_S`] at the spawn altitude, then
+//! renders a depth frame into the shared [`FrameStack`]. Reward, with `d` the lidar's nearest
+//! return after the step: `v_x − |yaw_rate|` when `d ≥ 1.5 m`, `|yaw_rate| − v_x` when nearer,
+//! −10 on collision (which terminates). Episodes are truncated, not terminated, at 500 steps.
+//! `v_x` and `yaw_rate` are the commanded action's, as in the paper where the reward scores the
+//! choice of action.
+
+use std::sync::Arc;
+
+use depthnav_contract::{ACTIONS, Action, FrameStack, NUM_ACTIONS, ObservationSpec, POLICY_PERIOD_S};
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use sitl::sim::{SimConfig, Simulator};
+use sitl::vehicle::Setpoint;
+use sitl::world::World;
+
+/// What one step returned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutcome {
+    /// The paper's reward.
+    pub reward: f32,
+    /// The episode ended in a collision: no bootstrapping past this step.
+    pub terminated: bool,
+    /// The episode hit the step limit: it ends, but the value of the state is not zero.
+    pub truncated: bool,
+}
+
+/// Running figures of the current episode.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct EpisodeStats {
+    /// Policy steps taken.
+    pub steps: usize,
+    /// Sum of rewards.
+    pub return_: f32,
+    /// Horizontal distance flown, m.
+    pub distance_m: f32,
+    /// Steps whose action was the fast speed (0.8 m/s).
+    pub fast_steps: usize,
+    /// Name of the obstacle hit, if the episode ended in a collision.
+    pub collision: Option<String>,
+}
+
+impl EpisodeStats {
+    /// Whether the episode lasted the full step limit without a collision (the paper's success).
+    pub fn success(&self, max_steps: usize) -> bool {
+        self.collision.is_none() && self.steps >= max_steps
+    }
+}
+
+/// An environment the D3QN loop can train on: the simulator, or a fake in tests.
+pub trait Env {
+    /// Floats in one observation.
+    fn observation_len(&self) -> usize;
+    /// Starts an episode and writes its first observation into `obs`.
+    fn reset(&mut self, rng: &mut ChaCha8Rng, obs: &mut [f32]);
+    /// Takes action `action` (an index into [`ACTIONS`]) and writes the next observation.
+    fn step(&mut self, action: usize, obs: &mut [f32]) -> StepOutcome;
+    /// Figures of the episode so far.
+    fn stats(&self) -> &EpisodeStats;
+}
+
+/// Reward and episode settings (the paper's values by default).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TaskConfig {
+    /// Steps after which an episode is truncated (and counts as a success), 500.
+    pub max_steps: usize,
+    /// Nearest lidar return below which the turning reward applies, m (1.5).
+    pub turn_zone_m: f32,
+    /// Reward of a collision (−10).
+    pub collision_reward: f32,
+    /// Chance that an episode starts at a random free point instead of the map's spawn (0 = paper).
+    pub random_spawn_prob: f32,
+    /// Clearance a random spawn keeps from obstacles and walls, m.
+    pub spawn_clearance_m: f32,
+}
+
+impl Default for TaskConfig {
+    fn default() -> Self {
+        Self {
+            max_steps: 500,
+            turn_zone_m: 1.5,
+            collision_reward: -10.0,
+            random_spawn_prob: 0.0,
+            spawn_clearance_m: 1.0,
+        }
+    }
+}
+
+/// The paper's reward for taking `action` and ending `nearest_m` from the nearest obstacle.
+pub fn reward(task: &TaskConfig, action: &Action, nearest_m: f32, collided: bool) -> f32 {
+    if collided {
+        task.collision_reward
+    } else if nearest_m >= task.turn_zone_m {
+        action.forward_mps - action.yaw_rate_rps.abs()
+    } else {
+        action.yaw_rate_rps.abs() - action.forward_mps
+    }
+}
+
+/// Why an environment cannot be built.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    /// The camera produces frames smaller than the observation.
+    #[error("camera {cam_w}x{cam_h} is smaller than the observation {obs_w}x{obs_h}")]
+    CameraTooSmall {
+        /// Camera width, pixels.
+        cam_w: usize,
+        /// Camera height, pixels.
+        cam_h: usize,
+        /// Observation width, pixels.
+        obs_w: usize,
+        /// Observation height, pixels.
+        obs_h: usize,
+    },
+}
+
+/// The simulator as an [`Env`].
+#[derive(Clone)]
+pub struct NavEnv {
+    sim: Simulator,
+    world: Arc<World>,
+    task: TaskConfig,
+    stack: FrameStack,
+    stats: EpisodeStats,
+    altitude_m: f32,
+    last_xy: [f32; 2],
+    /// Horizontal positions of the current episode, when recording (eval plots).
+    trajectory: Option<Vec<[f32; 2]>>,
+}
+
+impl NavEnv {
+    /// An environment on `world` with the default simulator and the shared observation pipeline.
+    pub fn new(world: Arc<World>, task: TaskConfig, spec: ObservationSpec, seed: u64) -> Result<Self, EnvError> {
+        let config = SimConfig::default();
+        let (cam_w, cam_h) = (config.camera.width, config.camera.height);
+        if cam_w < spec.width || cam_h < spec.height {
+            return Err(EnvError::CameraTooSmall { cam_w, cam_h, obs_w: spec.width, obs_h: spec.height });
+        }
+        let altitude_m = world.map().spawn.altitude;
+        let sim = Simulator::new(world.clone(), config, seed);
+        Ok(Self {
+            sim,
+            world,
+            task,
+            stack: FrameStack::new(spec),
+            stats: EpisodeStats::default(),
+            altitude_m,
+            last_xy: [0.0; 2],
+            trajectory: None,
+        })
+    }
+
+    /// Keep the horizontal path of each episode (see [`NavEnv::trajectory`]).
+    pub fn record_trajectories(&mut self, on: bool) {
+        self.trajectory = on.then(Vec::new);
+    }
+
+    /// The current episode's path `[x, y]` (m, ENU), when recording; starts at the spawn.
+    pub fn trajectory(&self) -> Option<&[[f32; 2]]> {
+        self.trajectory.as_deref()
+    }
+
+    /// The world this environment flies in.
+    pub fn world(&self) -> &Arc<World> {
+        &self.world
+    }
+
+    /// Starts an episode at `position_xy` with heading `yaw_rad` (ENU, CCW from east).
+    pub fn reset_at(&mut self, position_xy: [f32; 2], yaw_rad: f32, sim_seed: u64, obs: &mut [f32]) {
+        self.sim.reset_hovering(position_xy, self.altitude_m, yaw_rad, sim_seed);
+        self.stats = EpisodeStats::default();
+        self.last_xy = position_xy;
+        if let Some(t) = &mut self.trajectory {
+            t.clear();
+            t.push(position_xy);
+        }
+        self.stack.clear();
+        self.observe(obs);
+    }
+
+    fn observe(&mut self, obs: &mut [f32]) {
+        let frame = self.sim.depth_frame();
+        // The camera size was checked against the spec in `new`.
+        self.stack.push_image(frame).expect("camera frame fits the observation spec");
+        self.stack.write_observation(obs);
+    }
+
+    /// A free point at least `spawn_clearance_m` from every obstacle and wall, or the map's spawn
+    /// if 200 tries find none.
+    fn random_free_point(&self, rng: &mut ChaCha8Rng) -> [f32; 2] {
+        let map = self.world.map();
+        let clearance = self.task.spawn_clearance_m;
+        let (hx, hy) = (map.arena.size_x / 2.0 - clearance, map.arena.size_y / 2.0 - clearance);
+        if hx <= 0.0 || hy <= 0.0 {
+            return map.spawn.position;
+        }
+        for _ in 0..200 {
+            let p = [rng.random_range(-hx..hx), rng.random_range(-hy..hy)];
+            let clear = map
+                .obstacles
+                .iter()
+                .flat_map(|o| o.shape.prisms())
+                .all(|prism| prism.footprint.signed_distance(p) >= clearance);
+            if clear {
+                return p;
+            }
+        }
+        map.spawn.position
+    }
+}
+
+impl Env for NavEnv {
+    fn observation_len(&self) -> usize {
+        self.stack.spec().observation_len()
+    }
+
+    fn reset(&mut self, rng: &mut ChaCha8Rng, obs: &mut [f32]) {
+        let position = if self.task.random_spawn_prob > 0.0 && rng.random::<f32>() < self.task.random_spawn_prob {
+            self.random_free_point(rng)
+        } else {
+            self.world.map().spawn.position
+        };
+        let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        let seed = rng.random::<u64>();
+        self.reset_at(position, yaw, seed, obs);
+    }
+
+    fn step(&mut self, action: usize, obs: &mut [f32]) -> StepOutcome {
+        assert!(action < NUM_ACTIONS, "action index {action} out of range");
+        let a = ACTIONS[action];
+        self.sim.set_setpoint(Setpoint::body(a.forward_mps, a.yaw_rate_rps, self.altitude_m));
+        let collision = self.sim.step(POLICY_PERIOD_S);
+        let p = self.sim.state().position;
+        let xy = [p.x, p.y];
+        self.stats.distance_m += (xy[0] - self.last_xy[0]).hypot(xy[1] - self.last_xy[1]);
+        self.last_xy = xy;
+        if let Some(t) = &mut self.trajectory {
+            t.push(xy);
+        }
+        self.observe(obs);
+        let nearest = self.sim.lidar_min_m();
+        let collided = collision.is_some();
+        let r = reward(&self.task, &a, nearest, collided);
+        self.stats.steps += 1;
+        self.stats.return_ += r;
+        if a.forward_mps > 0.6 {
+            self.stats.fast_steps += 1;
+        }
+        if let Some(c) = collision {
+            self.stats.collision = Some(c.obstacle);
+        }
+        StepOutcome { reward: r, terminated: collided, truncated: !collided && self.stats.steps >= self.task.max_steps }
+    }
+
+    fn stats(&self) -> &EpisodeStats {
+        &self.stats
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reward_is_the_papers() {
+        let task = TaskConfig::default();
+        let fast_left = ACTIONS[0]; // 0.8 m/s, +0.5 rad/s
+        let straight = ACTIONS[2]; // 0.8 m/s, 0
+        assert!((reward(&task, &straight, 3.0, false) - 0.8).abs() < 1e-6);
+        assert!((reward(&task, &fast_left, 3.0, false) - 0.3).abs() < 1e-6);
+        assert!((reward(&task, &fast_left, 1.0, false) + 0.3).abs() < 1e-6);
+        assert!((reward(&task, &straight, 1.5, false) - 0.8).abs() < 1e-6, "1.5 m is the high-speed zone");
+        assert_eq!(reward(&task, &straight, 3.0, true), -10.0);
+    }
+}

@@ -1,0 +1,235 @@
+//! The paper's evaluation through the ONNX model: trials per map from the map's centre with random
+//! headings, greedy actions, success = the step limit reached without a collision.
+//!
+//! Beside the paper's Table 1 (Complete/Total, average steps) it reports what the paper leaves out:
+//! the mean distance flown, the collisions and the share of steps at 0.8 m/s, so that a policy
+//! that circles in place does not look good.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use depthnav_contract::ObservationSpec;
+use depthnav_contract::action::argmax;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use sitl::world::World;
+
+use crate::env::{Env, EnvError, NavEnv, TaskConfig};
+use crate::onnx::{Policy, PolicyError};
+
+/// One trial.
+#[derive(Debug, Clone, Serialize)]
+pub struct Trial {
+    /// Start heading, rad (ENU, counter-clockwise from east).
+    pub heading_rad: f32,
+    /// Policy steps flown.
+    pub steps: usize,
+    /// Reached the step limit without a collision.
+    pub complete: bool,
+    /// Horizontal distance flown, m.
+    pub distance_m: f32,
+    /// Obstacle hit, if any.
+    pub collision: Option<String>,
+    /// Share of steps at the fast speed.
+    pub fast_share: f32,
+    /// Sum of the paper's rewards.
+    pub return_: f32,
+    /// Horizontal path `[x, y]`, m (not in the JSON: drawn in the map's PNG).
+    #[serde(skip)]
+    pub path: Vec<[f32; 2]>,
+}
+
+/// All trials on one map, and their summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct MapResult {
+    /// Map name from its file.
+    pub name: String,
+    /// The map file.
+    pub file: PathBuf,
+    /// Trials that reached the step limit.
+    pub complete: usize,
+    /// Trials run.
+    pub total: usize,
+    /// Mean steps per trial (the paper's "Average steps").
+    pub average_steps: f32,
+    /// Mean distance flown per trial, m.
+    pub mean_distance_m: f32,
+    /// Trials that ended in a collision.
+    pub collisions: usize,
+    /// Share of all steps flown at 0.8 m/s.
+    pub fast_share: f32,
+    /// Every trial.
+    pub trials: Vec<Trial>,
+}
+
+/// Why an evaluation cannot run.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// The model cannot be loaded or run.
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
+    /// A map cannot be loaded.
+    #[error("{0}")]
+    Map(String),
+    /// The simulator cannot provide the observation.
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    /// The network produced no usable Q-value (all NaN).
+    #[error("the model produced no finite Q-value")]
+    NoAction,
+}
+
+/// Runs `trials` trials of `policy` on the map at `map_path`; headings come from `seed`.
+pub fn evaluate_map(
+    policy: &Policy,
+    map_path: &Path,
+    trials: usize,
+    max_steps: usize,
+    seed: u64,
+) -> Result<MapResult, EvalError> {
+    let world = World::load(map_path).map_err(|e| EvalError::Map(e.to_string()))?;
+    let world = Arc::new(world);
+    let spec: ObservationSpec = *policy.spec();
+    let task = TaskConfig { max_steps, random_spawn_prob: 0.0, ..TaskConfig::default() };
+    let mut env = NavEnv::new(world.clone(), task, spec, seed)?;
+    env.record_trajectories(true);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut obs = vec![0.0; spec.observation_len()];
+    let spawn = world.map().spawn.position;
+    let mut results = Vec::with_capacity(trials);
+    for _ in 0..trials {
+        let heading = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        env.reset_at(spawn, heading, rng.random(), &mut obs);
+        loop {
+            let q = policy.q_values(&obs)?;
+            let action = argmax(&q).ok_or(EvalError::NoAction)?;
+            let out = env.step(action, &mut obs);
+            if out.terminated || out.truncated {
+                break;
+            }
+        }
+        let s = env.stats();
+        results.push(Trial {
+            heading_rad: heading,
+            steps: s.steps,
+            complete: s.success(max_steps),
+            distance_m: s.distance_m,
+            collision: s.collision.clone(),
+            fast_share: s.fast_steps as f32 / s.steps.max(1) as f32,
+            return_: s.return_,
+            path: env.trajectory().map(<[_]>::to_vec).unwrap_or_default(),
+        });
+    }
+    let n = trials.max(1) as f32;
+    let total_steps: usize = results.iter().map(|t| t.steps).sum();
+    let fast_steps: f32 = results.iter().map(|t| t.fast_share * t.steps as f32).sum();
+    Ok(MapResult {
+        name: world.map().name.clone(),
+        file: map_path.into(),
+        complete: results.iter().filter(|t| t.complete).count(),
+        total: trials,
+        average_steps: total_steps as f32 / n,
+        mean_distance_m: results.iter().map(|t| t.distance_m).sum::<f32>() / n,
+        collisions: results.iter().filter(|t| t.collision.is_some()).count(),
+        fast_share: fast_steps / total_steps.max(1) as f32,
+        trials: results,
+    })
+}
+
+/// The results as the paper's Table 1, with the extra rows, as aligned text.
+pub fn table(results: &[MapResult]) -> String {
+    let mut rows: Vec<(String, Vec<String>)> = vec![
+        ("Environment".into(), results.iter().map(|r| r.name.clone()).collect()),
+        ("Complete/Total".into(), results.iter().map(|r| format!("{}/{}", r.complete, r.total)).collect()),
+        ("Average steps".into(), results.iter().map(|r| format!("{:.0}", r.average_steps)).collect()),
+        ("Mean distance (m)".into(), results.iter().map(|r| format!("{:.1}", r.mean_distance_m)).collect()),
+        ("Collisions".into(), results.iter().map(|r| r.collisions.to_string()).collect()),
+        ("Steps at 0.8 m/s".into(), results.iter().map(|r| format!("{:.0}%", 100.0 * r.fast_share)).collect()),
+    ];
+    let label_w = rows.iter().map(|r| r.0.len()).max().unwrap_or(0);
+    let col_w: Vec<usize> =
+        (0..results.len()).map(|c| rows.iter().map(|r| r.1[c].chars().count()).max().unwrap_or(0)).collect();
+    let mut out = String::new();
+    for (i, (label, cells)) in rows.iter_mut().enumerate() {
+        out.push_str(&format!("| {label:<label_w$} |"));
+        for (cell, w) in cells.iter().zip(&col_w) {
+            out.push_str(&format!(" {cell:>w$} |"));
+        }
+        out.push('\n');
+        if i == 0 {
+            out.push_str(&format!("|{}|", "-".repeat(label_w + 2)));
+            for w in &col_w {
+                out.push_str(&format!("{}:|", "-".repeat(w + 1)));
+            }
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// Corners of a footprint seen from above, as a closed polygon (circles as 32-gons).
+fn outline(footprint: &sitl::map::Footprint) -> Vec<(f64, f64)> {
+    match *footprint {
+        sitl::map::Footprint::Circle { center, radius } => (0..32)
+            .map(|i| {
+                let a = i as f32 * std::f32::consts::TAU / 32.0;
+                ((center[0] + radius * a.cos()) as f64, (center[1] + radius * a.sin()) as f64)
+            })
+            .collect(),
+        sitl::map::Footprint::Rect { center, half, yaw } => {
+            let (s, c) = yaw.sin_cos();
+            [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                .iter()
+                .map(|&(sx, sy)| {
+                    let (lx, ly) = (sx * half[0], sy * half[1]);
+                    ((center[0] + c * lx - s * ly) as f64, (center[1] + s * lx + c * ly) as f64)
+                })
+                .collect()
+        }
+    }
+}
+
+/// One top-down PNG of the map at `map_path` with every trial's path, as the paper's Fig. 5:
+/// complete trials in green, those that collided in red with a cross where they hit.
+pub fn draw_trajectories(map_path: &Path, result: &MapResult, out: &Path) -> Result<(), EvalError> {
+    use plotters::prelude::*;
+    let world = World::load(map_path).map_err(|e| EvalError::Map(e.to_string()))?;
+    let map = world.map();
+    let err = |e: &dyn std::fmt::Display| EvalError::Map(format!("drawing {}: {e}", out.display()));
+    let (hx, hy) = (map.arena.size_x as f64 / 2.0, map.arena.size_y as f64 / 2.0);
+    sitl::render::ensure_font();
+    let px_per_m = 40.0;
+    let size = ((2.0 * hx * px_per_m) as u32 + 80, (2.0 * hy * px_per_m) as u32 + 100);
+    let root = BitMapBackend::new(out, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let title = format!("{}: {}/{} complete, {:.0} average steps", result.name, result.complete, result.total, result.average_steps);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(40)
+        .build_cartesian_2d(-hx..hx, -hy..hy)
+        .map_err(|e| err(&e))?;
+    chart.configure_mesh().disable_mesh().x_desc("x east (m)").y_desc("y north (m)").draw().map_err(|e| err(&e))?;
+    let grey = RGBColor(120, 120, 120);
+    for obstacle in &map.obstacles {
+        for prism in obstacle.shape.prisms() {
+            chart.draw_series(std::iter::once(Polygon::new(outline(&prism.footprint), grey.filled()))).map_err(|e| err(&e))?;
+        }
+    }
+    let ok = RGBColor(20, 150, 60);
+    for trial in &result.trials {
+        let color = if trial.complete { ok } else { RED };
+        let pts = trial.path.iter().map(|p| (p[0] as f64, p[1] as f64));
+        chart.draw_series(LineSeries::new(pts, color.stroke_width(2))).map_err(|e| err(&e))?;
+        if let (Some(_), Some(end)) = (&trial.collision, trial.path.last()) {
+            let end = (end[0] as f64, end[1] as f64);
+            chart.draw_series(std::iter::once(Cross::new(end, 6, RED.stroke_width(3)))).map_err(|e| err(&e))?;
+        }
+    }
+    let spawn = (map.spawn.position[0] as f64, map.spawn.position[1] as f64);
+    chart.draw_series(std::iter::once(Circle::new(spawn, 6, BLUE.filled()))).map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}

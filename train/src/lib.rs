@@ -1,0 +1,24 @@
+//! depthnav's trainer: the paper's D3QN on the in-process simulator, its ONNX export and the
+//! paper's evaluation.
+//!
+//! # Layout
+//! - [`config`]: every hyperparameter in one struct (clap flags, TOML override).
+//! - [`env`]: the paper's MDP on [`sitl::sim::Simulator`] (reward, episodes), and the [`env::Env`] trait.
+//! - [`net`]: the dueling Q-network (burn, Flex CPU backend) and its weights as plain arrays.
+//! - [`replay`]: the replay buffer.
+//! - [`d3qn`]: the training loop, top to bottom.
+//! - [`checkpoint`]: saving and resuming a run.
+//! - [`onnx`]: writing the policy as ONNX and running it through tract.
+//! - [`eval`]: the paper's Table 1 on our maps, through the ONNX model.
+//! - [`plot`]: training curves and their CSV.
+#![warn(missing_docs)]
+
+pub mod checkpoint;
+pub mod config;
+pub mod d3qn;
+pub mod env;
+pub mod eval;
+pub mod net;
+pub mod onnx;
+pub mod plot;
+pub mod replay;

@@ -1,0 +1,352 @@
+//! `train`: the D3QN trainer's command line.
+//!
+//! - `train run [--config FILE] [--resume CHECKPOINT] [flags]`: trains, with live figures,
+//!   periodic evaluation, checkpoints, CSV logs and `curves.png`.
+//! - `train export CHECKPOINT -o models/d3qn.onnx`: writes the ONNX policy.
+//! - `train eval --model models/d3qn.onnx [--maps …] [--trials 20] [--seed S]`: the paper's Table 1.
+//! - `train bench`: env steps/s, updates/s, wall time per 100k env steps.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
+use depthnav_contract::{NUM_ACTIONS, ObservationSpec};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sitl::world::World;
+use train::config::Config;
+use train::env::{Env, NavEnv};
+use train::net::{QNet, observations_tensor};
+use train::{checkpoint, d3qn, eval, onnx, plot, replay};
+
+#[derive(Parser)]
+#[command(name = "train", about = "D3QN trainer, ONNX export and evaluation for depthnav")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train a policy.
+    Run {
+        /// TOML file of config fields; flags given on the command line win over it.
+        #[arg(long = "config")]
+        config_file: Option<PathBuf>,
+        /// Continue the run whose checkpoint directory this is (its config is used).
+        #[arg(long)]
+        resume: Option<PathBuf>,
+        /// No progress bar (logs only).
+        #[arg(long)]
+        quiet: bool,
+        #[command(flatten)]
+        config: Config,
+    },
+    /// Write a checkpoint's online network as ONNX.
+    Export {
+        /// Checkpoint directory (`runs/NAME/checkpoint`).
+        checkpoint: Option<PathBuf>,
+        /// Export a freshly initialised network with this seed instead of a checkpoint (tests).
+        #[arg(long, conflicts_with = "checkpoint")]
+        random_init: Option<u64>,
+        /// The ONNX file to write.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Also write a JSON of random inputs and the trainer's Q-values for them.
+        #[arg(long)]
+        golden: Option<PathBuf>,
+    },
+    /// Evaluate an ONNX policy: the paper's Table 1 on our maps.
+    Eval {
+        /// The ONNX model.
+        #[arg(long)]
+        model: PathBuf,
+        /// Maps, comma-separated.
+        #[arg(long, value_delimiter = ',', default_values = ["maps/train.toml", "maps/map_a.toml", "maps/map_b.toml", "maps/map_c.toml"])]
+        maps: Vec<PathBuf>,
+        /// Trials per map, each with a random heading.
+        #[arg(long, default_value_t = 20)]
+        trials: usize,
+        /// Seed of the headings.
+        #[arg(long, default_value_t = 7)]
+        seed: u64,
+        /// Steps of a complete trial.
+        #[arg(long, default_value_t = 500)]
+        max_steps: usize,
+        /// Directory for `eval.json` and one trajectory PNG per map.
+        #[arg(long, default_value = "eval")]
+        out: PathBuf,
+    },
+    /// Measure env steps/s, forward passes and gradient updates/s.
+    Bench {
+        /// Map to step.
+        #[arg(long, default_value = "maps/train.toml")]
+        map: PathBuf,
+        /// Environment steps timed per measurement.
+        #[arg(long, default_value_t = 2000)]
+        env_steps: usize,
+        /// Gradient updates timed.
+        #[arg(long, default_value_t = 50)]
+        updates: usize,
+        /// Training config whose network, batch and worlds are measured (defaults otherwise).
+        #[arg(long = "config")]
+        config_file: Option<PathBuf>,
+    },
+}
+
+fn main() -> ExitCode {
+    let matches = Cli::command().get_matches();
+    let cli = match Cli::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
+    let run_matches = matches.subcommand_matches("run");
+    let result = match cli.command {
+        Command::Run { config_file, resume, quiet, config } => {
+            run(config, config_file, resume, quiet, run_matches.expect("run subcommand"))
+        }
+        Command::Export { checkpoint, random_init, output, golden } => export(checkpoint, random_init, &output, golden),
+        Command::Eval { model, maps, trials, seed, max_steps, out } => {
+            evaluate(&model, &maps, trials, seed, max_steps, &out)
+        }
+        Command::Bench { map, env_steps, updates, config_file } => bench(&map, env_steps, updates, config_file),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+type AnyError = Box<dyn std::error::Error>;
+
+fn load_world(path: &Path) -> Result<Arc<World>, AnyError> {
+    Ok(Arc::new(World::load(path).map_err(|e| format!("{}: {e}", path.display()))?))
+}
+
+fn make_envs(config: &Config) -> Result<(Vec<NavEnv>, Vec<NavEnv>), AnyError> {
+    let spec = ObservationSpec::DEFAULT;
+    let world = load_world(&config.train_map)?;
+    let envs = (0..config.num_envs)
+        .map(|i| NavEnv::new(world.clone(), config.task(), spec, config.seed + i as u64))
+        .collect::<Result<Vec<_>, _>>()?;
+    let eval_task = train::env::TaskConfig { random_spawn_prob: 0.0, ..config.task() };
+    let eval_envs = config
+        .eval_maps
+        .iter()
+        .map(|p| Ok(NavEnv::new(load_world(p)?, eval_task, spec, config.seed)?))
+        .collect::<Result<Vec<_>, AnyError>>()?;
+    Ok((envs, eval_envs))
+}
+
+fn run(
+    config: Config,
+    config_file: Option<PathBuf>,
+    resume: Option<PathBuf>,
+    quiet: bool,
+    matches: &clap::ArgMatches,
+) -> Result<(), AnyError> {
+    let (config, run_dir) = match &resume {
+        Some(dir) => {
+            let (config, state) = checkpoint::load_meta(dir)?;
+            let run_dir = dir.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+            println!("resuming {} at step {} ({} episodes)", run_dir.display(), state.global_step, state.episodes);
+            (config, run_dir)
+        }
+        None => {
+            let config = match &config_file {
+                Some(f) => config.with_file(f, matches)?,
+                None => {
+                    config.validate()?;
+                    config
+                }
+            };
+            let stamp = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+            let name = format!("{}__{}__{}", config.exp_name, config.seed, stamp);
+            (config.clone(), config.runs_dir.join(name))
+        }
+    };
+    // Hyperparameters first, as CleanRL logs them.
+    println!("run directory: {}\n--- config ---\n{}--------------", run_dir.display(), config.to_toml());
+    let shape = config.net_shape();
+    println!("network: {:?}, {} MACs per observation", shape, shape.macs());
+    let (envs, eval_envs) = make_envs(&config)?;
+    let summary = d3qn::train(&config, envs, eval_envs, &run_dir, resume.as_deref(), !quiet)?;
+    let curves = run_dir.join("curves.png");
+    plot::draw_curves(&run_dir, &curves)?;
+    let summary_path = run_dir.join("summary.json");
+    std::fs::write(&summary_path, serde_json::to_string_pretty(&summary)?)?;
+    println!(
+        "done: {} steps, {} episodes, {} updates in {:.0} s; checkpoint {}, curves {}",
+        summary.global_step,
+        summary.episodes,
+        summary.updates,
+        summary.wall_s,
+        run_dir.join("checkpoint").display(),
+        curves.display()
+    );
+    for p in &summary.last_eval {
+        println!(
+            "last eval on {}: success {:.0}%, mean steps {:.0}",
+            config.eval_maps[p.map].display(),
+            100.0 * p.success_rate,
+            p.mean_steps
+        );
+    }
+    Ok(())
+}
+
+fn export(checkpoint: Option<PathBuf>, random_init: Option<u64>, output: &Path, golden: Option<PathBuf>) -> Result<(), AnyError> {
+    let device = burn::tensor::Device::flex();
+    let (config, net) = match (checkpoint, random_init) {
+        (Some(dir), _) => {
+            let (config, state) = checkpoint::load_meta(&dir)?;
+            println!("checkpoint {} at step {} ({} updates)", dir.display(), state.global_step, state.updates);
+            let net = checkpoint::load_net(&dir, "online", &config, &device)?;
+            (config, net)
+        }
+        (None, Some(seed)) => {
+            let config = Config::default();
+            device.seed(seed);
+            (config.clone(), QNet::new(&config.net_shape(), &device))
+        }
+        (None, None) => return Err("give a CHECKPOINT directory or --random-init SEED".into()),
+    };
+    let shape = config.net_shape();
+    onnx::export(&net.weights(&shape), output).map_err(|e| format!("writing {}: {e}", output.display()))?;
+    println!("wrote {} (input depth [N,{},{},{}], output q [N,{NUM_ACTIONS}])", output.display(), shape.in_channels, shape.height, shape.width);
+    if let Some(golden) = golden {
+        let n = 4;
+        let mut rng = ChaCha8Rng::seed_from_u64(0x601d);
+        let input: Vec<f32> = (0..n * shape.input_len()).map(|_| rng.random::<f32>()).collect();
+        let q = net.forward(observations_tensor(&input, n, &shape, &device));
+        let q = q.into_data().to_vec::<f32>().map_err(|e| format!("{e:?}"))?;
+        let json = serde_json::json!({
+            "input_shape": [n, shape.in_channels, shape.height, shape.width],
+            "input": input,
+            "q_shape": [n, NUM_ACTIONS],
+            "q": q,
+        });
+        std::fs::write(&golden, json.to_string()).map_err(|e| format!("writing {}: {e}", golden.display()))?;
+        println!("wrote {}", golden.display());
+    }
+    Ok(())
+}
+
+fn evaluate(model: &Path, maps: &[PathBuf], trials: usize, seed: u64, max_steps: usize, out: &Path) -> Result<(), AnyError> {
+    let policy = onnx::Policy::load(model, ObservationSpec::DEFAULT)?;
+    std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
+    let started = Instant::now();
+    let mut results = Vec::new();
+    for map in maps {
+        let r = eval::evaluate_map(&policy, map, trials, max_steps, seed)?;
+        let png = out.join(format!("{}.png", map.file_stem().and_then(|s| s.to_str()).unwrap_or("map")));
+        eval::draw_trajectories(map, &r, &png)?;
+        println!("{}: {}/{} complete, {:.0} average steps -> {}", r.name, r.complete, r.total, r.average_steps, png.display());
+        results.push(r);
+    }
+    let table = eval::table(&results);
+    println!("\n{table}");
+    let json = serde_json::json!({
+        "model": model,
+        "trials": trials,
+        "seed": seed,
+        "max_steps": max_steps,
+        "wall_s": started.elapsed().as_secs_f64(),
+        "maps": results,
+    });
+    let path = out.join("eval.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&json)?)?;
+    std::fs::write(out.join("table.md"), &table)?;
+    println!("wrote {} in {:.1} s", path.display(), started.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn bench(map: &Path, env_steps: usize, updates: usize, config_file: Option<PathBuf>) -> Result<(), AnyError> {
+    let config = match config_file {
+        Some(f) => Config::from_toml_file(&f)?,
+        None => Config::default(),
+    };
+    let spec = ObservationSpec::DEFAULT;
+    let world = load_world(map)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let shape = config.net_shape();
+    println!("network {:?}: {} MACs per observation", shape, shape.macs());
+
+    // Env steps, random actions, one world and `num_envs` worlds stepped in turn.
+    let mut results = Vec::new();
+    for worlds in [1, config.num_envs] {
+        let mut envs: Vec<NavEnv> =
+            (0..worlds).map(|i| NavEnv::new(world.clone(), config.task(), spec, i as u64)).collect::<Result<_, _>>()?;
+        let mut obs = vec![0.0; spec.observation_len()];
+        for env in &mut envs {
+            env.reset(&mut rng, &mut obs);
+        }
+        let t = Instant::now();
+        for i in 0..env_steps {
+            let env = &mut envs[i % worlds];
+            let out = env.step(rng.random_range(0..NUM_ACTIONS), &mut obs);
+            if out.terminated || out.truncated {
+                env.reset(&mut rng, &mut obs);
+            }
+        }
+        let sps = env_steps as f64 / t.elapsed().as_secs_f64();
+        println!("env steps/s, {worlds} world(s): {sps:.0} ({:.0} µs a step, resets included)", 1e6 / sps);
+        results.push(sps);
+    }
+
+    // Acting: one forward pass for all worlds.
+    let device = burn::tensor::Device::flex();
+    let ad = device.clone().autodiff();
+    let online = QNet::new(&shape, &ad);
+    let n = config.num_envs;
+    let obs: Vec<f32> = (0..n * shape.input_len()).map(|_| rng.random::<f32>()).collect();
+    let reps = 200;
+    let t = Instant::now();
+    for _ in 0..reps {
+        let q = online.valid().forward(observations_tensor(&obs, n, &shape, &device));
+        std::hint::black_box(q.into_data());
+    }
+    let act_s = t.elapsed().as_secs_f64() / reps as f64;
+    println!("acting forward, batch {n}: {:.2} ms", act_s * 1e3);
+
+    // Gradient updates.
+    let mut optimizer = burn::optim::AdamConfig::new()
+        .with_grad_clipping(Some(burn::optim::grad_clipping::GradientClippingConfig::Norm(config.max_grad_norm)))
+        .init();
+    let huber = burn::nn::loss::HuberLossConfig::new(config.huber_delta).init();
+    let mut replay = replay::ReplayBuffer::new(1000, shape.input_len());
+    for _ in 0..1000 {
+        let o: Vec<f32> = (0..shape.input_len()).map(|_| rng.random::<f32>()).collect();
+        replay.push(&o, rng.random_range(0..NUM_ACTIONS), rng.random(), &o, false);
+    }
+    let mut batch = replay::Batch::new(config.batch_size, shape.input_len());
+    let target = online.valid();
+    let mut online = online;
+    let mut timed = 0.0;
+    for i in 0..updates + 3 {
+        replay.sample(&mut rng, &mut batch);
+        let t = Instant::now();
+        (online, _, _) = d3qn::update(online, &target, &mut optimizer, &batch, &config, &huber, &shape, &device, &ad);
+        if i >= 3 {
+            timed += t.elapsed().as_secs_f64(); // the first updates warm caches up
+        }
+    }
+    let update_s = timed / updates as f64;
+    println!("gradient update, batch {}: {:.1} ms ({:.1} updates/s)", config.batch_size, update_s * 1e3, 1.0 / update_s);
+
+    let env_s = 1.0 / results[1];
+    let per_100k = 100_000.0 * (env_s + act_s / n as f64) + 100_000.0 / config.train_frequency as f64 * update_s;
+    println!(
+        "wall per 100k env steps ({} worlds, one update per {} steps): {:.0} s = {:.1} min",
+        n,
+        config.train_frequency,
+        per_100k,
+        per_100k / 60.0
+    );
+    Ok(())
+}

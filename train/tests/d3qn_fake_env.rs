@@ -1,0 +1,141 @@
+//! The D3QN loop on a tiny fake environment, where the right action is known: the learner must
+//! find it, write its logs and checkpoint, and resume from the checkpoint.
+//!
+//! The fake world shows one of two pictures (all pixels 0.2 or all 0.9). On the bright one action
+//! 2 pays 1, on the dark one action 7 does; everything else pays 0. Episodes last 8 steps and
+//! the picture is redrawn at every step, so the optimal greedy policy is exactly "bright → 2,
+//! dark → 7" whatever gamma is.
+
+use burn::tensor::Device;
+use depthnav_contract::ObservationSpec;
+use depthnav_contract::action::argmax;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use train::checkpoint;
+use train::config::Config;
+use train::d3qn;
+use train::env::{EpisodeStats, Env, StepOutcome};
+use train::net::observations_tensor;
+
+struct TwoPictures {
+    rng: ChaCha8Rng,
+    bright: bool,
+    stats: EpisodeStats,
+    len: usize,
+}
+
+impl TwoPictures {
+    fn new(seed: u64) -> Self {
+        Self { rng: ChaCha8Rng::seed_from_u64(seed), bright: false, stats: EpisodeStats::default(), len: 8 }
+    }
+
+    fn draw(&mut self, obs: &mut [f32]) {
+        self.bright = self.rng.random::<bool>();
+        obs.fill(if self.bright { 0.9 } else { 0.2 });
+    }
+}
+
+impl Env for TwoPictures {
+    fn observation_len(&self) -> usize {
+        ObservationSpec::DEFAULT.observation_len()
+    }
+
+    fn reset(&mut self, _rng: &mut ChaCha8Rng, obs: &mut [f32]) {
+        self.stats = EpisodeStats::default();
+        self.draw(obs);
+    }
+
+    fn step(&mut self, action: usize, obs: &mut [f32]) -> StepOutcome {
+        let right = if self.bright { 2 } else { 7 };
+        let reward = if action == right { 1.0 } else { 0.0 };
+        self.stats.steps += 1;
+        self.stats.return_ += reward;
+        self.draw(obs);
+        StepOutcome { reward, terminated: false, truncated: self.stats.steps >= self.len }
+    }
+
+    fn stats(&self) -> &EpisodeStats {
+        &self.stats
+    }
+}
+
+fn small_config(total_steps: usize) -> Config {
+    Config {
+        total_steps,
+        num_envs: 2,
+        learning_starts: 200,
+        buffer_size: 5_000,
+        batch_size: 32,
+        train_frequency: 2,
+        target_network_frequency: 200,
+        learning_rate: 1e-3,
+        gamma: 0.5,
+        exploration_fraction: 0.5,
+        end_e: 0.05,
+        conv_channels: vec![4, 8, 8],
+        hidden: 32,
+        eval_every: 1_000,
+        eval_episodes: 2,
+        max_steps: 8,
+        checkpoint_every_s: 3600,
+        ..Config::default()
+    }
+}
+
+#[test]
+fn learns_the_right_action_and_resumes() {
+    let dir = std::env::temp_dir().join(format!("train-fake-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let config = small_config(3_000);
+    let envs = vec![TwoPictures::new(1), TwoPictures::new(2)];
+    let summary = d3qn::train(&config, envs, vec![TwoPictures::new(3)], &dir, None, false).unwrap();
+    assert_eq!(summary.global_step, 3_000);
+    assert!(summary.updates > 1000, "{} updates", summary.updates);
+    assert_eq!(summary.last_eval.len(), 1);
+    for f in ["episodes.csv", "updates.csv", "eval.csv", "config.toml"] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+
+    // The greedy policy of the checkpoint is the optimal one.
+    let ckpt = dir.join("checkpoint");
+    let (saved, state) = checkpoint::load_meta(&ckpt).unwrap();
+    assert_eq!(saved, config);
+    assert_eq!(state.global_step, 3_000);
+    let device = Device::flex();
+    let net = checkpoint::load_net(&ckpt, "online", &config, &device).unwrap();
+    let shape = config.net_shape();
+    for (pixel, right) in [(0.9f32, 2usize), (0.2, 7)] {
+        let obs = vec![pixel; shape.input_len()];
+        let q = net.forward(observations_tensor(&obs, 1, &shape, &device)).into_data().to_vec::<f32>().unwrap();
+        assert_eq!(argmax(&q), Some(right), "picture {pixel}: Q = {q:?}");
+    }
+    assert!(summary.last_eval[0].mean_return > 7.0, "greedy return {}", summary.last_eval[0].mean_return);
+
+    // Resume for 600 more steps: counters go on, the logs grow.
+    let rows_before = std::fs::read_to_string(dir.join("episodes.csv")).unwrap().lines().count();
+    let longer = Config { total_steps: 3_600, ..config };
+    let resumed = d3qn::train(&longer, vec![TwoPictures::new(4), TwoPictures::new(5)], vec![], &dir, Some(&ckpt), false)
+        .unwrap();
+    assert_eq!(resumed.global_step, 3_600);
+    assert!(resumed.updates > summary.updates);
+    assert!(resumed.episodes > summary.episodes);
+    let rows_after = std::fs::read_to_string(dir.join("episodes.csv")).unwrap().lines().count();
+    assert!(rows_after > rows_before);
+    train::plot::draw_curves(&dir, &dir.join("curves.png")).unwrap();
+    assert!(std::fs::metadata(dir.join("curves.png")).unwrap().len() > 10_000);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_damaged_checkpoint_is_a_clear_error() {
+    let dir = std::env::temp_dir().join(format!("train-badckpt-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(checkpoint::load_meta(&dir).unwrap_err().to_string().contains("no checkpoint directory"));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("config.toml"), Config::default().to_toml()).unwrap();
+    std::fs::write(dir.join("state.json"), "{}").unwrap();
+    std::fs::write(dir.join("online.bpk"), b"garbage").unwrap();
+    let err = checkpoint::load_net(&dir, "online", &Config::default(), &Device::flex()).unwrap_err();
+    assert!(err.to_string().contains("online.bpk"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

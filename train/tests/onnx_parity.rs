@@ -1,0 +1,110 @@
+//! The exported ONNX graph computes the trainer's Q-values: tract's output equals burn's to 1e-4
+//! on random inputs, and bad model files get clear errors.
+
+use std::path::PathBuf;
+
+use burn::tensor::Device;
+use depthnav_contract::{NUM_ACTIONS, ObservationSpec};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use train::net::{NetShape, QNet, observations_tensor};
+use train::onnx::{Policy, PolicyError, export, onnx_bytes};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("train-onnx-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn shape() -> NetShape {
+    NetShape::for_spec(&ObservationSpec::DEFAULT, [16, 32, 32], 256)
+}
+
+#[test]
+fn tract_matches_the_trainer_on_random_inputs() {
+    let device = Device::flex();
+    device.seed(11);
+    let shape = shape();
+    let net = QNet::new(&shape, &device);
+    let dir = temp_dir("parity");
+    let path = dir.join("d3qn.onnx");
+    export(&net.weights(&shape), &path).unwrap();
+    let policy = Policy::load(&path, ObservationSpec::DEFAULT).unwrap();
+
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for n in [1usize, 3, 8] {
+        let obs: Vec<f32> = (0..n * shape.input_len()).map(|_| rng.random::<f32>()).collect();
+        let expected = net.forward(observations_tensor(&obs, n, &shape, &device)).into_data().to_vec::<f32>().unwrap();
+        let got = policy.q_values(&obs).unwrap();
+        assert_eq!(got.len(), n * NUM_ACTIONS);
+        let worst = got.iter().zip(&expected).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+        assert!(worst < 1e-4, "batch {n}: largest difference {worst}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn trained_weights_survive_the_fold_of_the_dueling_head() {
+    // A network far from its initialisation: scale the advantage stream so the mean matters.
+    let device = Device::flex();
+    device.seed(3);
+    let shape = shape();
+    let net = QNet::new(&shape, &device);
+    let mut w = net.weights(&shape);
+    for v in &mut w.advantage.bias {
+        *v += 5.0;
+    }
+    let folded = w.folded_q_head();
+    // Q for hidden activations h = e_i (unit vectors) and h = 0, computed the long way.
+    let n = NUM_ACTIONS;
+    let long = |h: &[f32]| -> Vec<f32> {
+        let v: f32 = w.value.bias[0] + h.iter().enumerate().map(|(i, x)| x * w.value.weight[i]).sum::<f32>();
+        let a: Vec<f32> = (0..n)
+            .map(|j| w.advantage.bias[j] + h.iter().enumerate().map(|(i, x)| x * w.advantage.weight[i * n + j]).sum::<f32>())
+            .collect();
+        let mean = a.iter().sum::<f32>() / n as f32;
+        a.iter().map(|x| v + x - mean).collect()
+    };
+    let mut h = vec![0.0; shape.hidden];
+    for i in [0, 7, shape.hidden - 1] {
+        h.iter_mut().for_each(|x| *x = 0.0);
+        h[i] = 1.5;
+        let want = long(&h);
+        for j in 0..n {
+            let got = folded.bias[j] + 1.5 * folded.weight[i * n + j];
+            assert!((got - want[j]).abs() < 1e-5);
+        }
+    }
+}
+
+#[test]
+fn missing_corrupt_and_wrong_shaped_models_are_refused() {
+    let dir = temp_dir("bad");
+    let spec = ObservationSpec::DEFAULT;
+    let missing = Policy::load(&dir.join("nope.onnx"), spec).unwrap_err();
+    assert!(matches!(missing, PolicyError::Io { .. }), "{missing}");
+    assert!(missing.to_string().contains("nope.onnx"));
+
+    let garbage = dir.join("garbage.onnx");
+    std::fs::write(&garbage, b"this is not protobuf at all \xff\xfe").unwrap();
+    let err = Policy::load(&garbage, spec).unwrap_err();
+    assert!(matches!(err, PolicyError::Load { .. }), "{err}");
+
+    let device = Device::flex();
+    let good = onnx_bytes(&QNet::new(&shape(), &device).weights(&shape()));
+    let truncated = dir.join("truncated.onnx");
+    std::fs::write(&truncated, &good[..good.len() / 2]).unwrap();
+    assert!(matches!(Policy::load(&truncated, spec), Err(PolicyError::Load { .. })));
+
+    // A network for 48×64 frames is not this policy.
+    let big = NetShape { height: 48, width: 64, ..shape() };
+    let wrong = dir.join("wrong.onnx");
+    export(&QNet::new(&big, &device).weights(&big), &wrong).unwrap();
+    let err = Policy::load(&wrong, spec).unwrap_err();
+    assert!(matches!(err, PolicyError::Shape { what: "input", .. }), "{err}");
+    assert!(err.to_string().contains("expected F32 [N, 4, 24, 32]"), "{err}");
+
+    let policy = Policy::from_bytes(&good, spec, &dir.join("good.onnx")).unwrap();
+    assert!(matches!(policy.q_values(&[0.5; 10]), Err(PolicyError::BadBatch { .. })));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
