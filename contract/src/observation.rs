@@ -64,7 +64,8 @@ impl ObservationSpec {
     /// Normalises one depth in metres to (0, 1]: clamp to [min, max], divide by max. No return → 1.
     #[inline]
     pub fn normalise(&self, depth_m: f32) -> f32 {
-        if !(depth_m > 0.0) || !depth_m.is_finite() {
+        // NaN fails this test too: no return.
+        if depth_m.is_nan() || depth_m <= 0.0 || depth_m.is_infinite() {
             return 1.0;
         }
         depth_m.clamp(self.min_depth_m, self.max_depth_m) / self.max_depth_m

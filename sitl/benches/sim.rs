@@ -67,6 +67,13 @@ fn benches(c: &mut Criterion) {
     sim.set_setpoint(Setpoint::body(0.0, 0.5, spawn.altitude));
     group.throughput(Throughput::Elements(1));
     group.bench_function("physics_step_with_contact_test", |b| b.iter(|| black_box(sim.step(1.0 / hz as f32))));
+    let mut vehicle = sim.vehicle().clone();
+    group.bench_function("vehicle_step_only", |b| {
+        b.iter(|| {
+            vehicle.step(1.0 / hz as f32);
+            black_box(vehicle.state());
+        })
+    });
     group.finish();
 
     let mut group = c.benchmark_group("policy");

@@ -90,7 +90,7 @@ impl Simulator {
         let lidar = Lidar::new(config.lidar);
         let frames = config.noise.depth_latency_frames + 1;
         let mut sim = Simulator {
-            vehicle: Quadrotor::new(config.frame.clone(), config.gains.clone()),
+            vehicle: Quadrotor::new(config.frame, config.gains),
             depth_frames: vec![camera.blank_image(); frames],
             lidar_ranges: vec![config.lidar.max_range_m; config.lidar.beams],
             camera,

@@ -38,7 +38,7 @@ fn random_free_pose(world: &World, rng: &mut ChaCha8Rng) -> ([f32; 3], f32) {
     loop {
         let p = [rng.random_range(-5.5..5.5), rng.random_range(-5.5..5.5), rng.random_range(0.4..2.6)];
         if world.contact(p, 0.3).is_none() {
-            return (p, rng.random_range(-3.14..3.14));
+            return (p, rng.random_range(-std::f32::consts::PI..std::f32::consts::PI));
         }
     }
 }

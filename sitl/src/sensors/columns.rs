@@ -30,6 +30,9 @@ pub struct Interval {
 #[derive(Debug, Clone, Default)]
 pub struct ColumnCaster {
     locals: Vec<(Local, f32, f32)>,
+    /// Per prism, the bearings it covers from the sensor: `(centre, half width)`, rad, ENU; half
+    /// width ≥ π when the sensor is inside its bounding circle.
+    spans: Vec<(f32, f32)>,
     intervals: Vec<Interval>,
 }
 
@@ -37,7 +40,18 @@ impl ColumnCaster {
     /// Prepares the prisms for rays from `origin` (x, y, m).
     pub fn begin(&mut self, prisms: &[Prism], origin: [f32; 2]) {
         self.locals.clear();
+        self.spans.clear();
         for p in prisms {
+            let (centre, radius) = match p.footprint {
+                Footprint::Circle { center, radius } => (center, radius),
+                Footprint::Rect { center, half, .. } => (center, half[0].hypot(half[1])),
+            };
+            let (dx, dy) = (centre[0] - origin[0], centre[1] - origin[1]);
+            let dist = dx.hypot(dy);
+            // A little slack so rounding never drops a ray that grazes the bounding circle.
+            let half_width =
+                if dist > radius * 1.001 { (radius / dist).asin() + 1e-3 } else { std::f32::consts::TAU };
+            self.spans.push((dy.atan2(dx), half_width));
             let local = match p.footprint {
                 Footprint::Circle { center, radius } => {
                     let rel = [center[0] - origin[0], center[1] - origin[1]];
@@ -71,6 +85,40 @@ impl ColumnCaster {
         }
         self.intervals.sort_unstable_by(|a, b| a.enter.total_cmp(&b.enter));
         &self.intervals
+    }
+
+    /// A level scan from height `z`: ray `i` leaves along `beams[i]` (unit directions evenly spaced
+    /// counter-clockwise around the circle from the heading, in the heading's frame) turned by `yaw`.
+    /// Writes each ray's first hit (m, `max_dist` if none) into `ranges`, testing only the rays that
+    /// fall within a prism's bearing span, so the cost follows what is in view.
+    pub fn level_scan(&self, z: f32, yaw: f32, beams: &[[f32; 2]], max_dist: f32, ranges: &mut [f32]) {
+        use std::f32::consts::TAU;
+        let n = beams.len();
+        assert_eq!(ranges.len(), n, "one range per beam");
+        let step = TAU / n as f32;
+        let (sin, cos) = yaw.sin_cos();
+        ranges.fill(max_dist);
+        for (&(local, z_min, z_max), &(centre, half_width)) in self.locals.iter().zip(&self.spans) {
+            if z < z_min || z > z_max {
+                continue;
+            }
+            let (first, last) = if half_width >= std::f32::consts::PI {
+                (0, n as i64 - 1)
+            } else {
+                let rel = (centre - yaw).rem_euclid(TAU);
+                (((rel - half_width) / step).ceil() as i64, ((rel + half_width) / step).floor() as i64)
+            };
+            for k in first..=last {
+                let i = k.rem_euclid(n as i64) as usize;
+                let b = beams[i];
+                let dir = [cos * b[0] - sin * b[1], sin * b[0] + cos * b[1]];
+                if let Some((enter, _)) = local.intersect(dir)
+                    && enter < ranges[i]
+                {
+                    ranges[i] = enter;
+                }
+            }
+        }
     }
 
     /// The nearest hit, in horizontal metres, of a ray through the intervals of the last

@@ -24,7 +24,7 @@ impl Default for LidarConfig {
 #[derive(Debug, Clone)]
 pub struct Lidar {
     config: LidarConfig,
-    /// Unit beam directions in the body's level frame.
+    /// Unit beam directions in the heading's frame, beam 0 straight ahead, counter-clockwise.
     beams: Vec<[f32; 2]>,
     caster: ColumnCaster,
 }
@@ -34,8 +34,8 @@ impl Lidar {
     pub fn new(config: LidarConfig) -> Self {
         let beams = (0..config.beams)
             .map(|i| {
-                let a = i as f32 * std::f32::consts::TAU / config.beams as f32;
-                [a.cos(), a.sin()]
+                let (sin, cos) = (i as f32 * std::f32::consts::TAU / config.beams as f32).sin_cos();
+                [cos, sin]
             })
             .collect();
         Self { config, beams, caster: ColumnCaster::default() }
@@ -50,16 +50,12 @@ impl Lidar {
     /// (m) into `ranges` and returns the nearest.
     pub fn scan(&mut self, world: &World, position: [f32; 3], yaw: f32, ranges: &mut [f32]) -> f32 {
         assert_eq!(ranges.len(), self.config.beams, "one range per beam");
-        let (sin, cos) = yaw.sin_cos();
-        let ceiling = world.map().arena.ceiling;
         let max = self.config.max_range_m;
         self.caster.begin(world.prisms(), [position[0], position[1]]);
+        self.caster.level_scan(position[2], yaw, &self.beams, max, ranges);
         let mut nearest = max;
-        for (range, dir) in ranges.iter_mut().zip(&self.beams) {
-            let world_dir = [cos * dir[0] - sin * dir[1], sin * dir[0] + cos * dir[1]];
-            self.caster.intervals(world_dir, max);
-            let hit = self.caster.first_hit(position[2], 0.0, ceiling, max);
-            *range = hit.map_or(max, |d| d.max(self.config.min_range_m));
+        for range in ranges.iter_mut() {
+            *range = range.max(self.config.min_range_m);
             nearest = nearest.min(*range);
         }
         nearest
