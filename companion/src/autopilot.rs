@@ -1,9 +1,12 @@
-//! What the companion knows about the autopilot, from its HEARTBEAT and LOCAL_POSITION_NED.
+//! What the companion knows about the autopilot, from its HEARTBEAT, EXTENDED_SYS_STATE and
+//! LOCAL_POSITION_NED.
 
 use std::time::{Duration, Instant};
 
 use mavlink::MavHeader;
-use mavlink::dialects::common::{HEARTBEAT_DATA, MavAutopilot, MavMessage, MavModeFlag, MavState, MavType};
+use mavlink::dialects::common::{
+    HEARTBEAT_DATA, MavAutopilot, MavLandedState, MavMessage, MavModeFlag, MavState, MavType,
+};
 
 use crate::safety::Vehicle;
 
@@ -18,8 +21,13 @@ pub struct Autopilot {
     last_heartbeat: Option<(Instant, HEARTBEAT_DATA)>,
     /// Height above home, m (−z of LOCAL_POSITION_NED), if the autopilot streams it.
     pub altitude_m: Option<f32>,
+    /// When `altitude_m` was last updated.
+    pub altitude_at: Option<Instant>,
     /// Heartbeats received from the autopilot.
     pub heartbeats: u64,
+    /// EXTENDED_SYS_STATE's landed state, once the autopilot has sent one: ArduCopter reports
+    /// TAKEOFF during a takeoff and IN_AIR after it, which tells a finished takeoff from a climb.
+    pub landed_state: Option<(Instant, MavLandedState)>,
 }
 
 impl Autopilot {
@@ -34,8 +42,12 @@ impl Autopilot {
                     self.heartbeats += 1;
                 }
             }
-            MavMessage::LOCAL_POSITION_NED(p) if self.target.is_none_or(|t| u32::from(t.0) == header.system_id) => {
+            MavMessage::EXTENDED_SYS_STATE(e) if self.is_target(header) => {
+                self.landed_state = Some((now, e.landed_state));
+            }
+            MavMessage::LOCAL_POSITION_NED(p) if self.is_target(header) => {
                 self.altitude_m = Some(-p.z);
+                self.altitude_at = Some(now);
             }
             _ => {}
         }
@@ -46,9 +58,20 @@ impl Autopilot {
         match &self.last_heartbeat {
             None => Vehicle::Unknown,
             Some((at, _)) if now.saturating_duration_since(*at) > timeout => Vehicle::HeartbeatLost,
-            Some((_, hb)) if ready(hb) => Vehicle::Ready,
+            Some((_, hb)) if ready(hb) && self.airborne() => Vehicle::Ready,
             Some(_) => Vehicle::NotReady,
         }
+    }
+
+    fn is_target(&self, header: &MavHeader) -> bool {
+        self.target
+            .is_some_and(|(s, c)| u32::from(s) == header.system_id && c == header.component_id)
+    }
+
+    /// In the air and not taking off or landing. Without EXTENDED_SYS_STATE, system_status ACTIVE
+    /// (checked in [`ready`]) is all there is to go by.
+    fn airborne(&self) -> bool {
+        self.landed_state.is_none_or(|(_, s)| s == MavLandedState::MAV_LANDED_STATE_IN_AIR)
     }
 
     /// One line for the status log: armed, mode, state.
@@ -56,10 +79,15 @@ impl Autopilot {
         match &self.last_heartbeat {
             None => "no heartbeat".into(),
             Some((_, hb)) => format!(
-                "{} mode {} {:?}",
-                if hb.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED) { "armed" } else { "disarmed" },
+                "{} mode {} {:?} {:?}",
+                if hb.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED) {
+                    "armed"
+                } else {
+                    "disarmed"
+                },
                 hb.custom_mode,
-                hb.system_status
+                hb.system_status,
+                self.landed_state.map(|(_, s)| s)
             ),
         }
     }
@@ -68,7 +96,10 @@ impl Autopilot {
 /// A heartbeat from a flight controller (not a ground station, another companion or a gimbal).
 fn is_autopilot(hb: &HEARTBEAT_DATA) -> bool {
     hb.autopilot != MavAutopilot::MAV_AUTOPILOT_INVALID
-        && !matches!(hb.mavtype, MavType::MAV_TYPE_GCS | MavType::MAV_TYPE_ONBOARD_CONTROLLER | MavType::MAV_TYPE_GIMBAL)
+        && !matches!(
+            hb.mavtype,
+            MavType::MAV_TYPE_GCS | MavType::MAV_TYPE_ONBOARD_CONTROLLER | MavType::MAV_TYPE_GIMBAL
+        )
 }
 
 /// Armed, GUIDED and in flight (ArduCopter reports ACTIVE only while flying).
@@ -118,13 +149,42 @@ mod tests {
     }
 
     #[test]
+    fn not_ready_while_taking_off() {
+        let t0 = Instant::now();
+        let mut ap = Autopilot::default();
+        let ready = heartbeat(true, 4, MavState::MAV_STATE_ACTIVE, MavType::MAV_TYPE_QUADROTOR);
+        ap.on_message(&FROM_AUTOPILOT, &ready, t0);
+        assert_eq!(ap.vehicle(t0, TIMEOUT), Vehicle::Ready, "no landed state: ACTIVE is enough");
+        let landed = |s| {
+            MavMessage::EXTENDED_SYS_STATE(mavlink::dialects::common::EXTENDED_SYS_STATE_DATA {
+                vtol_state: mavlink::dialects::common::MavVtolState::MAV_VTOL_STATE_UNDEFINED,
+                landed_state: s,
+            })
+        };
+        ap.on_message(&FROM_AUTOPILOT, &landed(MavLandedState::MAV_LANDED_STATE_TAKEOFF), t0);
+        assert_eq!(ap.vehicle(t0, TIMEOUT), Vehicle::NotReady);
+        ap.on_message(&FROM_AUTOPILOT, &landed(MavLandedState::MAV_LANDED_STATE_IN_AIR), t0);
+        assert_eq!(ap.vehicle(t0, TIMEOUT), Vehicle::Ready);
+        ap.on_message(&FROM_AUTOPILOT, &landed(MavLandedState::MAV_LANDED_STATE_LANDING), t0);
+        assert_eq!(ap.vehicle(t0, TIMEOUT), Vehicle::NotReady);
+    }
+
+    #[test]
     fn heartbeat_times_out_and_others_are_ignored() {
         let t0 = Instant::now();
         let mut ap = Autopilot::default();
         assert_eq!(ap.vehicle(t0, TIMEOUT), Vehicle::Unknown);
         let gcs = MavHeader { system_id: 255, component_id: 190, sequence: 0 };
-        ap.on_message(&gcs, &heartbeat(true, 4, MavState::MAV_STATE_ACTIVE, MavType::MAV_TYPE_GCS), t0);
-        assert_eq!(ap.vehicle(t0, TIMEOUT), Vehicle::Unknown, "a ground station is not the autopilot");
+        ap.on_message(
+            &gcs,
+            &heartbeat(true, 4, MavState::MAV_STATE_ACTIVE, MavType::MAV_TYPE_GCS),
+            t0,
+        );
+        assert_eq!(
+            ap.vehicle(t0, TIMEOUT),
+            Vehicle::Unknown,
+            "a ground station is not the autopilot"
+        );
         let ready = heartbeat(true, 4, MavState::MAV_STATE_ACTIVE, MavType::MAV_TYPE_QUADROTOR);
         ap.on_message(&FROM_AUTOPILOT, &ready, t0);
         assert_eq!(ap.target, Some((1, 1)));

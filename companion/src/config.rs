@@ -171,9 +171,10 @@ pub enum ConfigError {
 impl Args {
     /// Reads the TOML file at `path` as settings.
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.to_owned(), source })?;
-        toml::from_str(&text).map_err(|e| ConfigError::Parse { path: path.to_owned(), message: e.to_string() })
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ConfigError::Read { path: path.to_owned(), source })?;
+        toml::from_str(&text)
+            .map_err(|e| ConfigError::Parse { path: path.to_owned(), message: e.to_string() })
     }
 
     /// These settings with `over`'s set values taking precedence.
@@ -233,13 +234,17 @@ impl Args {
                 DepthInput::Replay { path, speed: positive_or_zero("replay_speed", speed)? }
             }
             None => DepthInput::Udp(
-                self.depth_listen.unwrap_or_else(|| SocketAddr::from(([127, 0, 0, 1], DEFAULT_DEPTH_PORT))),
+                self.depth_listen
+                    .unwrap_or_else(|| SocketAddr::from(([127, 0, 0, 1], DEFAULT_DEPTH_PORT))),
             ),
         };
         if let Some(alt) = self.hold_altitude_m
             && !(alt.is_finite() && alt > 0.0)
         {
-            return Err(ConfigError::Invalid { name: "hold_altitude_m", message: format!("{alt} is not a height above home") });
+            return Err(ConfigError::Invalid {
+                name: "hold_altitude_m",
+                message: format!("{alt} is not a height above home"),
+            });
         }
         let status = positive_or_zero("status_interval_s", self.status_interval_s.unwrap_or(5.0))?;
         Ok(Settings {
@@ -247,9 +252,15 @@ impl Args {
             depth,
             record_depth: self.record_depth,
             model: self.model.unwrap_or_else(|| PathBuf::from(DEFAULT_MODEL)),
-            policy_period_s: positive("policy_period_s", self.policy_period_s.unwrap_or(POLICY_PERIOD_S as f64))?,
+            policy_period_s: positive(
+                "policy_period_s",
+                self.policy_period_s.unwrap_or(POLICY_PERIOD_S as f64),
+            )?,
             hold_altitude_m: self.hold_altitude_m,
-            frame_timeout: Duration::from_secs_f64(positive("frame_timeout_s", self.frame_timeout_s.unwrap_or(0.5))?),
+            frame_timeout: Duration::from_secs_f64(positive(
+                "frame_timeout_s",
+                self.frame_timeout_s.unwrap_or(0.5),
+            )?),
             heartbeat_timeout: Duration::from_secs_f64(positive(
                 "heartbeat_timeout_s",
                 self.heartbeat_timeout_s.unwrap_or(3.0),
@@ -267,7 +278,10 @@ fn positive(name: &'static str, v: f64) -> Result<f64, ConfigError> {
     if v.is_finite() && v > 0.0 && v < 1e6 {
         Ok(v)
     } else {
-        Err(ConfigError::Invalid { name, message: format!("{v} must be a positive number of seconds") })
+        Err(ConfigError::Invalid {
+            name,
+            message: format!("{v} must be a positive number of seconds"),
+        })
     }
 }
 
@@ -304,7 +318,8 @@ mod tests {
             "mavlink = \"serial:/dev/ttyAMA0:921600\"\nmodel = \"/opt/d3qn.onnx\"\nframe_timeout_s = 0.3\nmax_steps = 10\n",
         )
         .unwrap();
-        let s = Args::load(flags(&["--config", path.to_str().unwrap(), "--max-steps", "99"])).unwrap();
+        let s =
+            Args::load(flags(&["--config", path.to_str().unwrap(), "--max-steps", "99"])).unwrap();
         assert_eq!(s.mavlink, LinkAddress::Serial { path: "/dev/ttyAMA0".into(), baud: 921_600 });
         assert_eq!(s.model, PathBuf::from("/opt/d3qn.onnx"));
         assert_eq!(s.frame_timeout, Duration::from_millis(300));
@@ -320,7 +335,8 @@ mod tests {
         assert!(e.to_string().contains("tcpout"), "{e}");
         let e = flags(&["--policy-period-s=-1"]).resolve().unwrap_err();
         assert!(e.to_string().starts_with("setting policy_period_s:"), "{e}");
-        let e = flags(&["--replay", "x.dndf", "--depth-listen", "127.0.0.1:1"]).resolve().unwrap_err();
+        let e =
+            flags(&["--replay", "x.dndf", "--depth-listen", "127.0.0.1:1"]).resolve().unwrap_err();
         assert!(e.to_string().contains("not both"), "{e}");
     }
 

@@ -54,7 +54,12 @@ impl DecisionLog {
         write!(
             self.out,
             "{:.3},{},{},{},{},{}",
-            d.wall_s, d.frame_timestamp_us, d.frame_counter, d.action, a.forward_mps, a.yaw_rate_rps
+            d.wall_s,
+            d.frame_timestamp_us,
+            d.frame_counter,
+            d.action,
+            a.forward_mps,
+            a.yaw_rate_rps
         )?;
         for q in d.q {
             write!(self.out, ",{q}")?;

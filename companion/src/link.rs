@@ -35,14 +35,17 @@ impl LinkWriter {
     /// Sends `msg`; returns `false` (and counts it) if the link is down right now.
     pub fn send(&mut self, msg: &MavMessage) -> bool {
         self.buf.clear();
-        if mavlink::write_versioned_msg(&mut self.buf, MavlinkVersion::V2, self.header, msg).is_err() {
+        if mavlink::write_versioned_msg(&mut self.buf, MavlinkVersion::V2, self.header, msg)
+            .is_err()
+        {
             self.dropped += 1;
             return false;
         }
         self.header.sequence = self.header.sequence.wrapping_add(1);
         let mut sink = self.sink.lock().unwrap_or_else(|p| p.into_inner());
         // One write per message: on UDP that is one datagram.
-        let ok = sink.as_mut().is_some_and(|w| w.write_all(&self.buf).and_then(|_| w.flush()).is_ok());
+        let ok =
+            sink.as_mut().is_some_and(|w| w.write_all(&self.buf).and_then(|_| w.flush()).is_ok());
         if !ok {
             self.dropped += 1;
         }
@@ -70,12 +73,18 @@ pub enum LinkEvent {
 ///
 /// Returns at once: the link comes up when it can (a TCP server that is not there yet is retried),
 /// and each state change and message arrives on the receiver.
-pub fn open(address: &LinkAddress, system_id: u8, component_id: u8) -> io::Result<(LinkWriter, Receiver<LinkEvent>)> {
+pub fn open(
+    address: &LinkAddress,
+    system_id: u8,
+    component_id: u8,
+) -> io::Result<(LinkWriter, Receiver<LinkEvent>)> {
     let sink: Arc<Mutex<Option<BoxWriter>>> = Arc::new(Mutex::new(None));
     let (tx, rx) = mpsc::channel();
     let opener = Opener::new(address)?;
     let thread_sink = Arc::clone(&sink);
-    thread::Builder::new().name("mavlink-rx".into()).spawn(move || read_loop(opener, thread_sink, tx))?;
+    thread::Builder::new()
+        .name("mavlink-rx".into())
+        .spawn(move || read_loop(opener, thread_sink, tx))?;
     let header = MavHeader { system_id: system_id.into(), component_id, sequence: 0 };
     Ok((LinkWriter { sink, header, buf: Vec::with_capacity(300), dropped: 0 }, rx))
 }
@@ -139,11 +148,22 @@ impl Opener {
                     .timeout(READ_TIMEOUT)
                     .open()
                     .map_err(|e| io::Error::other(format!("{path}: {e}")))?;
-                let writer = port.try_clone().map_err(|e| io::Error::other(format!("{path}: {e}")))?;
-                Ok((Box::new(SerialReader(port)), Box::new(writer), format!("serial {path} at {baud} baud")))
+                let writer =
+                    port.try_clone().map_err(|e| io::Error::other(format!("{path}: {e}")))?;
+                Ok((
+                    Box::new(SerialReader(port)),
+                    Box::new(writer),
+                    format!("serial {path} at {baud} baud"),
+                ))
             }
             Self::Udp(socket, peer) => {
-                let reader = UdpReader { socket: Arc::clone(socket), peer: peer.clone(), buf: vec![0; 65_535], len: 0, pos: 0 };
+                let reader = UdpReader {
+                    socket: Arc::clone(socket),
+                    peer: peer.clone(),
+                    buf: vec![0; 65_535],
+                    len: 0,
+                    pos: 0,
+                };
                 let writer = UdpWriter { socket: Arc::clone(socket), peer: peer.clone() };
                 let name = match peer {
                     UdpPeer::Fixed(p) => format!("udp to {p}"),
@@ -188,7 +208,10 @@ fn read_loop(opener: Opener, sink: Arc<Mutex<Option<BoxWriter>>>, tx: Sender<Lin
                     }
                 }
                 Err(mavlink::error::MessageReadError::Io(e))
-                    if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted) => {}
+                    if matches!(
+                        e.kind(),
+                        ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted
+                    ) => {}
                 Err(mavlink::error::MessageReadError::Io(e)) => break e.to_string(),
                 // A frame that passed its CRC but does not decode: skip it.
                 Err(mavlink::error::MessageReadError::Parse(_)) => {}

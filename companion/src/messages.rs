@@ -4,8 +4,9 @@
 use depthnav_contract::Action;
 use depthnav_contract::frames::flu_frd;
 use mavlink::dialects::common::{
-    HEARTBEAT_DATA, MavAutopilot, MavFrame, MavMessage, MavModeFlag, MavSeverity, MavState, MavType,
-    PositionTargetTypemask, SET_POSITION_TARGET_LOCAL_NED_DATA, STATUSTEXT_DATA,
+    COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavFrame, MavMessage, MavModeFlag,
+    MavSeverity, MavState, MavType, PositionTargetTypemask, SET_POSITION_TARGET_LOCAL_NED_DATA,
+    STATUSTEXT_DATA,
 };
 
 /// MAV_COMP_ID_ONBOARD_COMPUTER: the component id a companion computer uses.
@@ -29,7 +30,8 @@ pub struct BodyVelocity {
 
 impl BodyVelocity {
     /// Hover in place: zero velocity, zero yaw rate.
-    pub const STOP: Self = Self { forward_mps: 0.0, right_mps: 0.0, down_mps: 0.0, yaw_rate_cw_rps: 0.0 };
+    pub const STOP: Self =
+        Self { forward_mps: 0.0, right_mps: 0.0, down_mps: 0.0, yaw_rate_cw_rps: 0.0 };
 
     /// The command for a policy action (FLU, counter-clockwise yaw), with a vertical speed `down_mps`.
     pub fn from_action(action: &Action, down_mps: f32) -> Self {
@@ -65,8 +67,29 @@ pub fn heartbeat(active: bool) -> MavMessage {
         mavtype: MavType::MAV_TYPE_ONBOARD_CONTROLLER,
         autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
         base_mode: MavModeFlag::empty(),
-        system_status: if active { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
+        system_status: if active {
+            MavState::MAV_STATE_ACTIVE
+        } else {
+            MavState::MAV_STATE_STANDBY
+        },
         mavlink_version: 3,
+    })
+}
+
+/// MAVLink message ids the companion asks the autopilot to stream.
+pub const MSG_ID_LOCAL_POSITION_NED: u32 = 32;
+/// EXTENDED_SYS_STATE (landed state).
+pub const MSG_ID_EXTENDED_SYS_STATE: u32 = 245;
+
+/// MAV_CMD_SET_MESSAGE_INTERVAL (511): stream message `id` every `interval_s` seconds.
+pub fn message_interval(target: (u8, u8), id: u32, interval_s: f32) -> MavMessage {
+    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        command: MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+        target_system: target.0,
+        target_component: target.1,
+        param1: id as f32,
+        param2: interval_s * 1e6,
+        ..Default::default()
     })
 }
 
@@ -86,7 +109,12 @@ pub fn statustext(severity: u8, text: &str) -> MavMessage {
     while !text.is_char_boundary(end) {
         end -= 1;
     }
-    MavMessage::STATUSTEXT(STATUSTEXT_DATA { severity, text: text[..end].into(), id: 0, chunk_seq: 0 })
+    MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+        severity,
+        text: text[..end].into(),
+        id: 0,
+        chunk_seq: 0,
+    })
 }
 
 #[cfg(test)]
@@ -98,7 +126,10 @@ mod tests {
     fn left_turn_is_negative_mavlink_yaw_rate() {
         // ACTIONS[0] turns left (counter-clockwise) at 0.5 rad/s.
         let v = BodyVelocity::from_action(&ACTIONS[0], 0.0);
-        assert_eq!(v, BodyVelocity { forward_mps: 0.8, right_mps: 0.0, down_mps: 0.0, yaw_rate_cw_rps: -0.5 });
+        assert_eq!(
+            v,
+            BodyVelocity { forward_mps: 0.8, right_mps: 0.0, down_mps: 0.0, yaw_rate_cw_rps: -0.5 }
+        );
         let v = BodyVelocity::from_action(&ACTIONS[9], 0.0);
         assert_eq!(v.yaw_rate_cw_rps, 0.5);
         assert_eq!(v.forward_mps, 0.4);
@@ -120,7 +151,9 @@ mod tests {
 
     #[test]
     fn statustext_is_cut_at_a_char_boundary() {
-        let MavMessage::STATUSTEXT(m) = statustext(4, &"é".repeat(40)) else { panic!("wrong message") };
+        let MavMessage::STATUSTEXT(m) = statustext(4, &"é".repeat(40)) else {
+            panic!("wrong message")
+        };
         assert_eq!(m.text.to_str().unwrap().len(), 50);
     }
 }

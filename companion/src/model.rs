@@ -57,8 +57,10 @@ impl QNetwork {
         if !path.is_file() {
             return Err(ModelError::Missing { path: path.to_owned() });
         }
-        let unreadable =
-            |e: TractError| ModelError::Unreadable { path: path.to_owned(), reason: format!("{e:#}") };
+        let unreadable = |e: TractError| ModelError::Unreadable {
+            path: path.to_owned(),
+            reason: format!("{e:#}"),
+        };
         let wrong = |what, got: String, expected: String| ModelError::WrongInterface {
             path: path.to_owned(),
             what,
@@ -76,7 +78,11 @@ impl QNetwork {
         let input_shape = spec.input_shape();
         let fact = model.input_fact(0).map_err(unreadable)?;
         check_input_fact(fact, &input_shape).map_err(|got| {
-            wrong("input", got, format!("float32 [N, {}, {}, {}]", input_shape[1], input_shape[2], input_shape[3]))
+            wrong(
+                "input",
+                got,
+                format!("float32 [N, {}, {}, {}]", input_shape[1], input_shape[2], input_shape[3]),
+            )
         })?;
         let input_name = model.node(model.inputs[0].node).name.clone();
         let output_name = model.node(model.outputs[0].node).name.clone();
@@ -86,7 +92,8 @@ impl QNetwork {
             .map_err(unreadable)?;
         let out_fact = typed.output_fact(0).map_err(unreadable)?;
         let out_shape = out_fact.shape.as_concrete().map(|s| s.to_vec());
-        if out_fact.datum_type != f32::datum_type() || out_shape.as_deref() != Some(&[1, NUM_ACTIONS][..])
+        if out_fact.datum_type != f32::datum_type()
+            || out_shape.as_deref() != Some(&[1, NUM_ACTIONS][..])
         {
             return Err(wrong(
                 "output",
@@ -100,15 +107,25 @@ impl QNetwork {
     }
 
     /// Q-values for one observation (`observation_len` floats, oldest frame first) into `q`.
-    pub fn q_values(&mut self, observation: &[f32], q: &mut [f32; NUM_ACTIONS]) -> Result<(), ModelError> {
+    pub fn q_values(
+        &mut self,
+        observation: &[f32],
+        q: &mut [f32; NUM_ACTIONS],
+    ) -> Result<(), ModelError> {
         let input = Tensor::from_shape(&self.input_shape, observation)
             .map_err(|e| ModelError::Inference(format!("{e:#}")))?;
-        let outputs =
-            self.state.run(tvec!(input.into())).map_err(|e| ModelError::Inference(format!("{e:#}")))?;
-        let view = outputs[0].try_as_plain_ram().map_err(|e| ModelError::Inference(format!("{e:#}")))?;
+        let outputs = self
+            .state
+            .run(tvec!(input.into()))
+            .map_err(|e| ModelError::Inference(format!("{e:#}")))?;
+        let view =
+            outputs[0].try_as_plain_ram().map_err(|e| ModelError::Inference(format!("{e:#}")))?;
         let values = view.as_slice::<f32>().map_err(|e| ModelError::Inference(format!("{e:#}")))?;
         if values.len() != NUM_ACTIONS {
-            return Err(ModelError::Inference(format!("{} Q-values, expected {NUM_ACTIONS}", values.len())));
+            return Err(ModelError::Inference(format!(
+                "{} Q-values, expected {NUM_ACTIONS}",
+                values.len()
+            )));
         }
         q.copy_from_slice(values);
         Ok(())

@@ -17,7 +17,11 @@ pub struct Pacer {
 impl Pacer {
     /// A pacer deciding every `period_s` seconds of frame time.
     pub fn new(period_s: f64) -> Self {
-        Self { period_us: (period_s * 1e6).round().max(1.0) as u64, next_us: None, last_frame_us: None }
+        Self {
+            period_us: (period_s * 1e6).round().max(1.0) as u64,
+            next_us: None,
+            last_frame_us: None,
+        }
     }
 
     /// The decision period, µs.

@@ -17,6 +17,8 @@ use crate::source::{DepthSource, Recorder, ReplaySource, SourceEvent, SourceStat
 /// Longest the loop blocks on the depth source, so heartbeats and stops stay on time.
 const POLL: Duration = Duration::from_millis(20);
 const HEARTBEAT_PERIOD: Duration = Duration::from_secs(1);
+/// How often to (re)ask for the telemetry the companion uses while it is not arriving.
+const STREAM_REQUEST_PERIOD: Duration = Duration::from_secs(5);
 /// Vertical speed limit and gain of the optional altitude hold.
 const ALTITUDE_MAX_MPS: f32 = 0.3;
 const ALTITUDE_GAIN_PER_S: f32 = 0.8;
@@ -68,24 +70,38 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
     );
     let mut source: Box<dyn DepthSource> = match &settings.depth {
         DepthInput::Udp(addr) => {
-            let mut udp = UdpSource::bind(*addr).map_err(io_err(format!("depth source udp {addr}")))?;
+            let mut udp =
+                UdpSource::bind(*addr).map_err(io_err(format!("depth source udp {addr}")))?;
             if let Some(path) = &settings.record_depth {
-                udp = udp.record_to(Recorder::create(path).map_err(io_err(format!("recording {}", path.display())))?);
+                udp = udp.record_to(
+                    Recorder::create(path)
+                        .map_err(io_err(format!("recording {}", path.display())))?,
+                );
             }
-            eprintln!("companion: depth frames on udp {}", udp.local_addr().map_err(io_err("depth source"))?);
+            eprintln!(
+                "companion: depth frames on udp {}",
+                udp.local_addr().map_err(io_err("depth source"))?
+            );
             Box::new(udp)
         }
         DepthInput::Replay { path, speed } => {
             eprintln!("companion: replaying {} at {speed}x", path.display());
-            Box::new(ReplaySource::open(path, *speed).map_err(io_err(format!("replay {}", path.display())))?)
+            Box::new(
+                ReplaySource::open(path, *speed)
+                    .map_err(io_err(format!("replay {}", path.display())))?,
+            )
         }
     };
     let mut log = match &settings.decision_log {
-        Some(path) => Some(DecisionLog::create(path).map_err(io_err(format!("decision log {}", path.display())))?),
+        Some(path) => Some(
+            DecisionLog::create(path)
+                .map_err(io_err(format!("decision log {}", path.display())))?,
+        ),
         None => None,
     };
-    let (mut writer, events) = link::open(&settings.mavlink, settings.system_id, settings.component_id)
-        .map_err(io_err(format!("mavlink {}", settings.mavlink)))?;
+    let (mut writer, events) =
+        link::open(&settings.mavlink, settings.system_id, settings.component_id)
+            .map_err(io_err(format!("mavlink {}", settings.mavlink)))?;
     eprintln!(
         "companion: autopilot link {} as {}/{}",
         settings.mavlink, settings.system_id, settings.component_id
@@ -103,6 +119,7 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
     let mut summary = Summary::default();
     let stop_period = Duration::from_secs_f64(settings.policy_period_s);
     let mut next_heartbeat = start;
+    let mut next_stream_request = start;
     let mut next_stop = start;
     let mut next_status = start + settings.status_interval.unwrap_or(Duration::MAX / 4);
     let mut replay_ended = false;
@@ -110,10 +127,10 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
     // Announces a state change and, on any change, restarts the stack: after a hold the policy sees
     // fresh frames only, as at an episode start.
     let on_change = |change: Option<Change>,
-                         writer: &mut LinkWriter,
-                         stack: &mut FrameStack,
-                         pacer: &mut crate::pacing::Pacer,
-                         next_stop: &mut Instant| {
+                     writer: &mut LinkWriter,
+                     stack: &mut FrameStack,
+                     pacer: &mut crate::pacing::Pacer,
+                     next_stop: &mut Instant| {
         let Some(change) = change else { return };
         let (severity, text) = change.announcement(frame_timeout_s);
         eprintln!("companion: {:?} -> {:?}: {text}", change.from, change.to);
@@ -127,10 +144,35 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
         let now = Instant::now();
         while let Ok(event) = events.try_recv() {
             match event {
-                LinkEvent::Message(header, msg) => autopilot.on_message(&header, &msg, Instant::now()),
+                LinkEvent::Message(header, msg) => {
+                    autopilot.on_message(&header, &msg, Instant::now())
+                }
                 LinkEvent::Up(name) => eprintln!("companion: link up ({name})"),
                 LinkEvent::Down(why) => eprintln!("companion: link down ({why}), retrying"),
             }
+        }
+        if let Some(target) = autopilot.target
+            && now >= next_stream_request
+        {
+            // The landed state tells a finished takeoff from a climb; altitude feeds the hold.
+            let stale = |at: Option<Instant>| {
+                at.is_none_or(|t| now.duration_since(t) > STREAM_REQUEST_PERIOD)
+            };
+            if stale(autopilot.landed_state.map(|(t, _)| t)) {
+                writer.send(&messages::message_interval(
+                    target,
+                    messages::MSG_ID_EXTENDED_SYS_STATE,
+                    0.5,
+                ));
+            }
+            if settings.hold_altitude_m.is_some() && stale(autopilot.altitude_at) {
+                writer.send(&messages::message_interval(
+                    target,
+                    messages::MSG_ID_LOCAL_POSITION_NED,
+                    0.2,
+                ));
+            }
+            next_stream_request = now + STREAM_REQUEST_PERIOD;
         }
         if now >= next_heartbeat {
             writer.send(&messages::heartbeat(supervisor.command() != Command::Silent));
@@ -176,7 +218,8 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
         match event {
             SourceEvent::Frame(received) => {
                 let ts = received.frame.timestamp_us;
-                let out = supervisor.handle(Event::Frame { timestamp_us: ts }, seconds(received.at));
+                let out =
+                    supervisor.handle(Event::Frame { timestamp_us: ts }, seconds(received.at));
                 on_change(out.change, &mut writer, &mut stack, &mut pacer, &mut next_stop);
                 let Some(target) = autopilot.target else { continue };
                 if !out.use_frame || !pacer.is_decision(ts) {
@@ -265,7 +308,9 @@ fn millis(start: Instant) -> u32 {
 /// Down speed (m/s) toward `target_m` from `altitude_m`, or 0 (the autopilot holds) without both.
 fn vertical_speed(target_m: Option<f32>, altitude_m: Option<f32>) -> f32 {
     match (target_m, altitude_m) {
-        (Some(target), Some(alt)) => (ALTITUDE_GAIN_PER_S * (alt - target)).clamp(-ALTITUDE_MAX_MPS, ALTITUDE_MAX_MPS),
+        (Some(target), Some(alt)) => {
+            (ALTITUDE_GAIN_PER_S * (alt - target)).clamp(-ALTITUDE_MAX_MPS, ALTITUDE_MAX_MPS)
+        }
         _ => 0.0,
     }
 }

@@ -122,11 +122,21 @@ impl Change {
             State::Holding(Hold::BadFrame(kind)) => {
                 (SEVERITY_WARNING, format!("Companion: stop, bad depth frame ({kind})"))
             }
-            State::Holding(Hold::StaleFrame) => (SEVERITY_WARNING, "Companion: stop, stale depth frame".into()),
-            State::Holding(Hold::Inference) => (SEVERITY_WARNING, "Companion: stop, inference error".into()),
-            State::Holding(Hold::StepsDone) => (SEVERITY_NOTICE, "Companion: steps done, holding".into()),
-            State::Idle(Idle::NoHeartbeat) => (SEVERITY_INFO, "Companion: waiting for autopilot".into()),
-            State::Idle(Idle::HeartbeatLost) => (SEVERITY_WARNING, "Companion: autopilot heartbeat lost".into()),
+            State::Holding(Hold::StaleFrame) => {
+                (SEVERITY_WARNING, "Companion: stop, stale depth frame".into())
+            }
+            State::Holding(Hold::Inference) => {
+                (SEVERITY_WARNING, "Companion: stop, inference error".into())
+            }
+            State::Holding(Hold::StepsDone) => {
+                (SEVERITY_NOTICE, "Companion: steps done, holding".into())
+            }
+            State::Idle(Idle::NoHeartbeat) => {
+                (SEVERITY_INFO, "Companion: waiting for autopilot".into())
+            }
+            State::Idle(Idle::HeartbeatLost) => {
+                (SEVERITY_WARNING, "Companion: autopilot heartbeat lost".into())
+            }
             State::Idle(Idle::NotGuidedFlight) => {
                 (SEVERITY_INFO, "Companion: idle, not in GUIDED flight".into())
             }

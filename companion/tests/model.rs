@@ -18,7 +18,8 @@ fn fixtures() -> &'static Path {
         let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
         let python = manifest.join("../.venv/bin/python");
         assert!(python.exists(), "{} missing: run `bash scripts/bootstrap.sh`", python.display());
-        let dir = std::env::temp_dir().join(format!("companion-model-fixtures-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("companion-model-fixtures-{}", std::process::id()));
         let status = Command::new(&python)
             .arg(manifest.join("tests/fixtures/make_onnx.py"))
             .arg(&dir)
@@ -85,7 +86,10 @@ fn missing_and_corrupt_files_are_refused() {
     let truncated = fixtures().join("truncated.onnx");
     std::fs::write(&truncated, &good[..good.len() / 2]).unwrap();
     let err = QNetwork::load(&truncated, &spec).err().expect("must refuse a truncated model");
-    assert!(matches!(err, ModelError::Unreadable { .. } | ModelError::WrongInterface { .. }), "{err}");
+    assert!(
+        matches!(err, ModelError::Unreadable { .. } | ModelError::WrongInterface { .. }),
+        "{err}"
+    );
 }
 
 #[test]

@@ -4,7 +4,9 @@
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
 
-use companion::source::{DepthSource, InvalidFrame, Recorder, ReplaySource, SourceEvent, UdpSource};
+use companion::source::{
+    DepthSource, InvalidFrame, Recorder, ReplaySource, SourceEvent, UdpSource,
+};
 use depthnav_contract::{DepthFrame, DepthImage, WireError};
 
 const WAIT: Duration = Duration::from_secs(2);
@@ -49,7 +51,9 @@ fn udp_source_delivers_good_frames_and_drops_bad_ones() {
     let mut events = Vec::new();
     while events.len() < 6 {
         match source.next_frame(WAIT).unwrap() {
-            SourceEvent::Timeout => panic!("datagram lost on loopback after {} events", events.len()),
+            SourceEvent::Timeout => {
+                panic!("datagram lost on loopback after {} events", events.len())
+            }
             e => events.push(e),
         }
     }
@@ -57,8 +61,14 @@ fn udp_source_delivers_good_frames_and_drops_bad_ones() {
         SourceEvent::Frame(r) => assert_eq!(r.frame, frame(1, 100_000)),
         e => panic!("expected a frame, got {e:?}"),
     }
-    assert!(matches!(&events[1], SourceEvent::Invalid(InvalidFrame::Wire(WireError::Incomplete { .. }))));
-    assert!(matches!(&events[2], SourceEvent::Invalid(InvalidFrame::Wire(WireError::Checksum { .. }))));
+    assert!(matches!(
+        &events[1],
+        SourceEvent::Invalid(InvalidFrame::Wire(WireError::Incomplete { .. }))
+    ));
+    assert!(matches!(
+        &events[2],
+        SourceEvent::Invalid(InvalidFrame::Wire(WireError::Checksum { .. }))
+    ));
     assert!(matches!(&events[3], SourceEvent::Invalid(InvalidFrame::TrailingBytes { .. })));
     assert!(matches!(&events[4], SourceEvent::Invalid(InvalidFrame::Wire(WireError::BadMagic(_)))));
     assert!(matches!(&events[5], SourceEvent::Frame(r) if r.frame.counter == 2));
@@ -104,7 +114,11 @@ fn recorded_frames_replay_in_order_and_in_time() {
     // Each frame is released no earlier than its recorded offset / speed.
     for (f, at) in &played {
         let due = Duration::from_micros((f.timestamp_us - 1_000_000) / 2);
-        assert!(at.duration_since(start) + Duration::from_millis(2) >= due, "frame {} early", f.counter);
+        assert!(
+            at.duration_since(start) + Duration::from_millis(2) >= due,
+            "frame {} early",
+            f.counter
+        );
     }
     assert_eq!(replay.stats().frames, 6);
     std::fs::remove_file(path).unwrap();

@@ -21,7 +21,7 @@ pub struct Config {
     #[arg(long, default_value_t = Config::default().seed)]
     pub seed: u64,
     /// Map the agent trains on.
-    #[arg(long, default_value = Config::default().train_map.into_os_string())]
+    #[arg(long, default_value_os_t = Config::default().train_map)]
     pub train_map: PathBuf,
     /// Maps of the periodic evaluation (greedy policy, map centre, random heading).
     #[arg(long, value_delimiter = ',', default_values_os_t = Config::default().eval_maps)]
@@ -84,7 +84,7 @@ pub struct Config {
     #[arg(long, default_value_t = Config::default().checkpoint_every_s)]
     pub checkpoint_every_s: u64,
     /// Directory that holds one directory per run.
-    #[arg(long, default_value = Config::default().runs_dir.into_os_string())]
+    #[arg(long, default_value_os_t = Config::default().runs_dir)]
     pub runs_dir: PathBuf,
     /// Steps after which an episode is truncated (a success).
     #[arg(long, default_value_t = Config::default().max_steps)]

@@ -101,7 +101,7 @@ fn open_log(dir: &Path, name: &str, header: &str) -> Result<File, TrainError> {
 /// Greedy actions for `n` observations under `net` (no gradient).
 fn greedy_actions(net: &QNet, obs: &[f32], n: usize, shape: &NetShape, device: &Device, out: &mut [usize]) {
     let q = net.forward(observations_tensor(obs, n, shape, device));
-    let q = q.into_data().to_vec::<f32>().expect("f32 Q-values");
+    let q = q.into_data().try_to_vec::<f32>().expect("f32 Q-values");
     for (a, row) in out.iter_mut().zip(q.chunks(NUM_ACTIONS)) {
         *a = argmax(row).unwrap_or(0);
     }
@@ -379,7 +379,7 @@ pub fn update(
     let next = observations_tensor(&batch.next_obs, b, shape, device);
     let next_actions = online.valid().forward(next.clone()).argmax(1);
     let next_q = target.forward(next).gather(1, next_actions);
-    let next_q = next_q.into_data().to_vec::<f32>().expect("f32 Q-values");
+    let next_q = next_q.into_data().try_to_vec::<f32>().expect("f32 Q-values");
     let y: Vec<f32> = (0..b)
         .map(|k| batch.rewards[k] + config.gamma * (1.0 - batch.terminated[k]) * next_q[k])
         .collect();
@@ -403,6 +403,6 @@ trait IntoScalarF32 {
 
 impl IntoScalarF32 for Tensor<1> {
     fn into_scalar_f32(self) -> f32 {
-        self.into_data().to_vec::<f32>().expect("f32 scalar")[0]
+        self.into_data().try_to_vec::<f32>().expect("f32 scalar")[0]
     }
 }

@@ -168,68 +168,19 @@ pub fn table(results: &[MapResult]) -> String {
     out
 }
 
-/// Corners of a footprint seen from above, as a closed polygon (circles as 32-gons).
-fn outline(footprint: &sitl::map::Footprint) -> Vec<(f64, f64)> {
-    match *footprint {
-        sitl::map::Footprint::Circle { center, radius } => (0..32)
-            .map(|i| {
-                let a = i as f32 * std::f32::consts::TAU / 32.0;
-                ((center[0] + radius * a.cos()) as f64, (center[1] + radius * a.sin()) as f64)
-            })
-            .collect(),
-        sitl::map::Footprint::Rect { center, half, yaw } => {
-            let (s, c) = yaw.sin_cos();
-            [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-                .iter()
-                .map(|&(sx, sy)| {
-                    let (lx, ly) = (sx * half[0], sy * half[1]);
-                    ((center[0] + c * lx - s * ly) as f64, (center[1] + s * lx + c * ly) as f64)
-                })
-                .collect()
-        }
-    }
-}
-
-/// One top-down PNG of the map at `map_path` with every trial's path, as the paper's Fig. 5:
-/// complete trials in green, those that collided in red with a cross where they hit.
+/// One top-down PNG of the map at `map_path` with every trial's path, as the paper's Fig. 5
+/// (drawn by the simulator's renderer, which marks the trials that collided).
 pub fn draw_trajectories(map_path: &Path, result: &MapResult, out: &Path) -> Result<(), EvalError> {
-    use plotters::prelude::*;
     let world = World::load(map_path).map_err(|e| EvalError::Map(e.to_string()))?;
-    let map = world.map();
-    let err = |e: &dyn std::fmt::Display| EvalError::Map(format!("drawing {}: {e}", out.display()));
-    let (hx, hy) = (map.arena.size_x as f64 / 2.0, map.arena.size_y as f64 / 2.0);
-    sitl::render::ensure_font();
-    let px_per_m = 40.0;
-    let size = ((2.0 * hx * px_per_m) as u32 + 80, (2.0 * hy * px_per_m) as u32 + 100);
-    let root = BitMapBackend::new(out, size).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let title = format!("{}: {}/{} complete, {:.0} average steps", result.name, result.complete, result.total, result.average_steps);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(-hx..hx, -hy..hy)
-        .map_err(|e| err(&e))?;
-    chart.configure_mesh().disable_mesh().x_desc("x east (m)").y_desc("y north (m)").draw().map_err(|e| err(&e))?;
-    let grey = RGBColor(120, 120, 120);
-    for obstacle in &map.obstacles {
-        for prism in obstacle.shape.prisms() {
-            chart.draw_series(std::iter::once(Polygon::new(outline(&prism.footprint), grey.filled()))).map_err(|e| err(&e))?;
-        }
-    }
-    let ok = RGBColor(20, 150, 60);
-    for trial in &result.trials {
-        let color = if trial.complete { ok } else { RED };
-        let pts = trial.path.iter().map(|p| (p[0] as f64, p[1] as f64));
-        chart.draw_series(LineSeries::new(pts, color.stroke_width(2))).map_err(|e| err(&e))?;
-        if let (Some(_), Some(end)) = (&trial.collision, trial.path.last()) {
-            let end = (end[0] as f64, end[1] as f64);
-            chart.draw_series(std::iter::once(Cross::new(end, 6, RED.stroke_width(3)))).map_err(|e| err(&e))?;
-        }
-    }
-    let spawn = (map.spawn.position[0] as f64, map.spawn.position[1] as f64);
-    chart.draw_series(std::iter::once(Circle::new(spawn, 6, BLUE.filled()))).map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
+    let trajectories: Vec<sitl::render::Trajectory> = result
+        .trials
+        .iter()
+        .enumerate()
+        .map(|(i, t)| sitl::render::Trajectory {
+            trial: i as u32,
+            points: t.path.clone(),
+            collided: t.collision.is_some(),
+        })
+        .collect();
+    sitl::render::render_map(world.map(), &trajectories, out).map_err(|e| EvalError::Map(e.to_string()))
 }

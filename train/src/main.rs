@@ -11,6 +11,7 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
+use burn::module::Module;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use depthnav_contract::{NUM_ACTIONS, ObservationSpec};
 use rand::{RngExt, SeedableRng};
@@ -224,7 +225,7 @@ fn export(checkpoint: Option<PathBuf>, random_init: Option<u64>, output: &Path, 
         let mut rng = ChaCha8Rng::seed_from_u64(0x601d);
         let input: Vec<f32> = (0..n * shape.input_len()).map(|_| rng.random::<f32>()).collect();
         let q = net.forward(observations_tensor(&input, n, &shape, &device));
-        let q = q.into_data().to_vec::<f32>().map_err(|e| format!("{e:?}"))?;
+        let q = q.into_data().try_to_vec::<f32>().map_err(|e| format!("{e:?}"))?;
         let json = serde_json::json!({
             "input_shape": [n, shape.in_channels, shape.height, shape.width],
             "input": input,

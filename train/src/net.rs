@@ -133,13 +133,13 @@ impl QNet {
 
     /// The weights as plain arrays, in ONNX layouts.
     pub fn weights(&self, shape: &NetShape) -> NetWeights {
-        let flat = |t: Tensor<1>| t.into_data().to_vec::<f32>().expect("f32 parameters");
+        let flat = |t: Tensor<1>| t.into_data().try_to_vec::<f32>().expect("f32 parameters");
         let conv = |c: &Conv2d| ConvWeights {
-            weight: c.weight.val().into_data().to_vec::<f32>().expect("f32 parameters"),
+            weight: c.weight.val().into_data().try_to_vec::<f32>().expect("f32 parameters"),
             bias: c.bias.as_ref().map(|b| flat(b.val())).expect("convolutions have a bias"),
         };
         let linear = |l: &Linear| DenseWeights {
-            weight: l.weight.val().into_data().to_vec::<f32>().expect("f32 parameters"),
+            weight: l.weight.val().into_data().try_to_vec::<f32>().expect("f32 parameters"),
             bias: l.bias.as_ref().map(|b| flat(b.val())).expect("linear layers have a bias"),
         };
         NetWeights {

@@ -281,7 +281,7 @@ impl Policy {
         let input = Tensor::from_shape(&[n, self.spec.stack, self.spec.height, self.spec.width], obs)
             .map_err(|e| PolicyError::Run(format!("{e:#}")))?;
         let out = self.plan.run(tvec!(input.into())).map_err(|e| PolicyError::Run(format!("{e:#}")))?;
-        let q = out[0].to_array_view::<f32>().map_err(|e| PolicyError::Run(format!("{e:#}")))?;
+        let q = out[0].to_plain_array_view::<f32>().map_err(|e| PolicyError::Run(format!("{e:#}")))?;
         Ok(q.iter().copied().collect())
     }
 }

@@ -173,7 +173,7 @@ pub fn draw_curves(run_dir: &Path, out: &Path) -> Result<(), PlotError> {
     ];
 
     let draw_err = |message: String| PlotError::Draw { path: out.into(), message };
-    sitl::render::ensure_font();
+    sitl::render::ensure_font().map_err(|e| draw_err(e.to_string()))?;
     let root = BitMapBackend::new(out, (1400, 900)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| draw_err(e.to_string()))?;
     let areas = root.split_evenly((2, 2));

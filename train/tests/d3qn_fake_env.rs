@@ -106,7 +106,7 @@ fn learns_the_right_action_and_resumes() {
     let shape = config.net_shape();
     for (pixel, right) in [(0.9f32, 2usize), (0.2, 7)] {
         let obs = vec![pixel; shape.input_len()];
-        let q = net.forward(observations_tensor(&obs, 1, &shape, &device)).into_data().to_vec::<f32>().unwrap();
+        let q = net.forward(observations_tensor(&obs, 1, &shape, &device)).into_data().try_to_vec::<f32>().unwrap();
         assert_eq!(argmax(&q), Some(right), "picture {pixel}: Q = {q:?}");
     }
     assert!(summary.last_eval[0].mean_return > 7.0, "greedy return {}", summary.last_eval[0].mean_return);

@@ -34,7 +34,7 @@ fn tract_matches_the_trainer_on_random_inputs() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     for n in [1usize, 3, 8] {
         let obs: Vec<f32> = (0..n * shape.input_len()).map(|_| rng.random::<f32>()).collect();
-        let expected = net.forward(observations_tensor(&obs, n, &shape, &device)).into_data().to_vec::<f32>().unwrap();
+        let expected = net.forward(observations_tensor(&obs, n, &shape, &device)).into_data().try_to_vec::<f32>().unwrap();
         let got = policy.q_values(&obs).unwrap();
         assert_eq!(got.len(), n * NUM_ACTIONS);
         let worst = got.iter().zip(&expected).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);

@@ -23,14 +23,15 @@ impl<R: Read> StreamDecoder<R> {
     }
 
     /// The next frame, an invalid stretch of bytes (skipped), or `None` at a clean end of stream.
-    pub fn next(&mut self) -> io::Result<Option<Result<DepthFrame, InvalidFrame>>> {
+    pub fn next_frame(&mut self) -> io::Result<Option<Result<DepthFrame, InvalidFrame>>> {
         loop {
             if self.buf.is_empty() && self.eof {
                 return Ok(None);
             }
             match DepthFrame::check(&self.buf) {
                 Ok(len) => {
-                    let (frame, _) = DepthFrame::decode(&self.buf[..len]).map_err(io::Error::other)?;
+                    let (frame, _) =
+                        DepthFrame::decode(&self.buf[..len]).map_err(io::Error::other)?;
                     self.buf.drain(..len);
                     return Ok(Some(Ok(frame)));
                 }
@@ -92,7 +93,7 @@ impl ReplaySource {
 impl DepthSource for ReplaySource {
     fn next_frame(&mut self, timeout: Duration) -> io::Result<SourceEvent> {
         if self.pending.is_none() && !self.ended {
-            match self.frames.next()? {
+            match self.frames.next_frame()? {
                 Some(Ok(frame)) => self.pending = Some(frame),
                 Some(Err(e)) => {
                     let event = SourceEvent::Invalid(e);

@@ -24,7 +24,13 @@ impl UdpSource {
     /// Binds `addr` (e.g. 127.0.0.1:14600; port 0 picks one, see [`Self::local_addr`]).
     pub fn bind(addr: SocketAddr) -> io::Result<Self> {
         let socket = UdpSocket::bind(addr)?;
-        Ok(Self { socket, buf: vec![0; MAX_DATAGRAM], timeout: None, stats: SourceStats::default(), recorder: None })
+        Ok(Self {
+            socket,
+            buf: vec![0; MAX_DATAGRAM],
+            timeout: None,
+            stats: SourceStats::default(),
+            recorder: None,
+        })
     }
 
     /// Also writes every valid frame, as received, to `recorder`.
@@ -65,7 +71,9 @@ impl DepthSource for UdpSource {
                 }
                 SourceEvent::Frame(Received { frame, at })
             }
-            Ok((_, used)) => SourceEvent::Invalid(InvalidFrame::TrailingBytes { got: n, frame: used }),
+            Ok((_, used)) => {
+                SourceEvent::Invalid(InvalidFrame::TrailingBytes { got: n, frame: used })
+            }
             Err(e) => SourceEvent::Invalid(e.into()),
         };
         self.stats.count(&event);

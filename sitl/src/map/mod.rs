@@ -1,7 +1,10 @@
 //! Map files: the TOML format, its parser and validator, and the in-memory map.
 
 pub mod model;
+pub mod parse;
 pub mod prism;
+pub mod validate;
 
 pub use model::{Arena, Map, Obstacle, ObstacleShape, Spawn};
+pub use parse::{Location, MapError, MapErrorKind};
 pub use prism::{Footprint, Prism};

@@ -1,0 +1,279 @@
+//! The parameter table: ArduCopter names and units where ArduCopter has the parameter, `SIM_*`
+//! for the simulator's own (as ArduPilot's SITL does). Every parameter here changes behaviour;
+//! there are no placeholders.
+//!
+//! Values travel as floats (PARAM_VALUE `param_value`, ArduPilot's "PARAM_FLOAT" encoding: an
+//! INT16 parameter of 3000 is sent as 3000.0). A PARAM_SET is rounded for integer parameters and
+//! clamped to the parameter's range; the PARAM_VALUE sent back carries what was stored.
+
+use crate::sensors::NoiseConfig;
+use crate::vehicle::ControllerGains;
+
+use super::autopilot::Settings;
+
+/// `MAV_PARAM_TYPE` of a parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParamType {
+    /// MAV_PARAM_TYPE_INT8 (2).
+    Int8,
+    /// MAV_PARAM_TYPE_INT16 (4).
+    Int16,
+    /// MAV_PARAM_TYPE_INT32 (6).
+    Int32,
+    /// MAV_PARAM_TYPE_REAL32 (9).
+    Real32,
+}
+
+impl ParamType {
+    /// The `MAV_PARAM_TYPE` number.
+    pub fn mav_type(self) -> u8 {
+        match self {
+            ParamType::Int8 => 2,
+            ParamType::Int16 => 4,
+            ParamType::Int32 => 6,
+            ParamType::Real32 => 9,
+        }
+    }
+}
+
+/// One parameter's definition.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParamDef {
+    /// Name, at most 16 ASCII characters.
+    pub name: &'static str,
+    /// Storage type.
+    pub kind: ParamType,
+    /// Smallest value stored.
+    pub min: f32,
+    /// Largest value stored.
+    pub max: f32,
+    /// Unit and meaning, for docs and `--help`.
+    pub doc: &'static str,
+}
+
+/// Why a PARAM_SET was not applied.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    /// No parameter has that name.
+    #[error("unknown parameter \"{0}\"")]
+    Unknown(String),
+    /// NaN or infinite.
+    #[error("{name}: value {value} is not a finite number")]
+    NotFinite {
+        /// Parameter name.
+        name: String,
+        /// Value sent.
+        value: f32,
+    },
+}
+
+macro_rules! params {
+    ($($id:ident = $name:literal, $kind:ident, $min:expr, $max:expr, $doc:literal;)*) => {
+        /// Index of each parameter in [`DEFS`].
+        #[allow(non_camel_case_types, missing_docs)]
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        #[repr(usize)]
+        pub enum Id { $($id,)* }
+        /// Every parameter, in PARAM_VALUE index order.
+        pub const DEFS: &[ParamDef] = &[
+            $(ParamDef { name: $name, kind: ParamType::$kind, min: $min, max: $max, doc: $doc },)*
+        ];
+    };
+}
+
+params! {
+    ANGLE_MAX = "ANGLE_MAX", Int16, 1000.0, 8000.0, "largest tilt, centidegrees";
+    ARMING_CHECK = "ARMING_CHECK", Int32, 0.0, 1.0, "pre-arm checks: 1 on, 0 off";
+    ATC_RATE_Y_MAX = "ATC_RATE_Y_MAX", Real32, 1.0, 1080.0, "largest yaw rate, deg/s";
+    DISARM_DELAY = "DISARM_DELAY", Int8, 0.0, 127.0, "armed on the floor this long disarms, s (0 = never)";
+    GUID_TIMEOUT = "GUID_TIMEOUT", Real32, 0.1, 5.0, "GUIDED velocity target lifetime, s";
+    LAND_SPEED = "LAND_SPEED", Int16, 30.0, 200.0, "final descent rate, cm/s";
+    RTL_ALT = "RTL_ALT", Int32, 30.0, 300_000.0, "lowest RTL return altitude, cm above home";
+    WPNAV_RADIUS = "WPNAV_RADIUS", Real32, 5.0, 1000.0, "waypoint reached within, cm";
+    WPNAV_SPEED = "WPNAV_SPEED", Real32, 10.0, 2000.0, "largest horizontal speed, cm/s";
+    WPNAV_SPEED_DN = "WPNAV_SPEED_DN", Real32, 10.0, 500.0, "largest descent rate, cm/s";
+    WPNAV_SPEED_UP = "WPNAV_SPEED_UP", Real32, 10.0, 1000.0, "largest climb rate, cm/s";
+    SIM_SPEEDUP = "SIM_SPEEDUP", Real32, 0.01, 1000.0, "simulated seconds per wall second";
+    SIM_CAM_RATE = "SIM_CAM_RATE", Real32, 0.0, 100.0, "depth frames per simulated second (0 = off)";
+    SIM_DEPTH_STD = "SIM_DEPTH_STD", Real32, 0.0, 1.0, "depth noise std dev at 1 m, m";
+    SIM_DEPTH_DROP = "SIM_DEPTH_DROP", Real32, 0.0, 1.0, "probability a depth pixel has no return";
+    SIM_DEPTH_LAT = "SIM_DEPTH_LAT", Int8, 0.0, 10.0, "depth latency, frames (up to the startup value)";
+    SIM_DEPTH_FAIL = "SIM_DEPTH_FAIL", Int8, 0.0, 1.0, "1 = depth camera failed: no frames, unhealthy";
+    SIM_LIDAR_STD = "SIM_LIDAR_STD", Real32, 0.0, 1.0, "lidar range noise std dev, m";
+    SIM_LIDAR_FAIL = "SIM_LIDAR_FAIL", Int8, 0.0, 1.0, "1 = lidar failed: no DISTANCE_SENSOR, unhealthy";
+}
+
+/// Start values that come from the simulator's configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Startup {
+    /// The vehicle's controller limits.
+    pub gains: ControllerGains,
+    /// Sensor noise.
+    pub noise: NoiseConfig,
+    /// Depth frames per simulated second.
+    pub camera_rate_hz: f32,
+    /// `--speedup`.
+    pub speedup: f32,
+}
+
+/// The parameter values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    values: Vec<f32>,
+}
+
+impl Params {
+    /// The table at its start values.
+    pub fn new(start: &Startup) -> Self {
+        let g = &start.gains;
+        let n = &start.noise;
+        let mut values = vec![0.0; DEFS.len()];
+        let mut put = |id: Id, v: f32| values[id as usize] = v;
+        put(Id::ANGLE_MAX, (g.max_tilt_rad.to_degrees() * 100.0).round());
+        put(Id::ARMING_CHECK, 1.0);
+        put(Id::ATC_RATE_Y_MAX, g.max_yaw_rate_rps.to_degrees());
+        put(Id::DISARM_DELAY, 10.0);
+        put(Id::GUID_TIMEOUT, 3.0);
+        put(Id::LAND_SPEED, 50.0);
+        put(Id::RTL_ALT, 150.0);
+        put(Id::WPNAV_RADIUS, 50.0);
+        put(Id::WPNAV_SPEED, g.max_speed_mps * 100.0);
+        put(Id::WPNAV_SPEED_DN, g.max_descent_mps * 100.0);
+        put(Id::WPNAV_SPEED_UP, g.max_climb_mps * 100.0);
+        put(Id::SIM_SPEEDUP, start.speedup);
+        put(Id::SIM_CAM_RATE, start.camera_rate_hz);
+        put(Id::SIM_DEPTH_STD, n.depth_std_m);
+        put(Id::SIM_DEPTH_DROP, n.depth_dropout);
+        put(Id::SIM_DEPTH_LAT, n.depth_latency_frames as f32);
+        put(Id::SIM_DEPTH_FAIL, 0.0);
+        put(Id::SIM_LIDAR_STD, n.lidar_std_m);
+        put(Id::SIM_LIDAR_FAIL, 0.0);
+        Self { values }
+    }
+
+    /// Number of parameters (PARAM_VALUE `param_count`).
+    pub fn count(&self) -> usize {
+        DEFS.len()
+    }
+
+    /// Value of a parameter.
+    pub fn get(&self, id: Id) -> f32 {
+        self.values[id as usize]
+    }
+
+    /// Index of the parameter called `name`.
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        DEFS.iter().position(|d| d.name == name)
+    }
+
+    /// Definition and value at `index`.
+    pub fn at(&self, index: usize) -> Option<(&'static ParamDef, f32)> {
+        DEFS.get(index).map(|d| (d, self.values[index]))
+    }
+
+    /// Sets `name` to `value` (rounded for integers, clamped to the range); returns the index and
+    /// the value stored.
+    pub fn set(&mut self, name: &str, value: f32) -> Result<(usize, f32), ParamError> {
+        let index = self.index_of(name).ok_or_else(|| ParamError::Unknown(name.to_string()))?;
+        if !value.is_finite() {
+            return Err(ParamError::NotFinite { name: name.to_string(), value });
+        }
+        let def = &DEFS[index];
+        let v = if def.kind == ParamType::Real32 { value } else { value.round() };
+        let v = v.clamp(def.min, def.max);
+        self.values[index] = v;
+        Ok((index, v))
+    }
+
+    /// The mode machine's settings, SI units.
+    pub fn settings(&self) -> Settings {
+        Settings {
+            guided_timeout_s: self.get(Id::GUID_TIMEOUT),
+            land_speed_mps: self.get(Id::LAND_SPEED) / 100.0,
+            rtl_alt_m: self.get(Id::RTL_ALT) / 100.0,
+            wp_radius_m: self.get(Id::WPNAV_RADIUS) / 100.0,
+            disarm_delay_s: self.get(Id::DISARM_DELAY),
+            arming_check: self.get(Id::ARMING_CHECK) != 0.0,
+        }
+    }
+
+    /// Writes the limits into the vehicle's controller gains.
+    pub fn apply_gains(&self, gains: &mut ControllerGains) {
+        gains.max_tilt_rad = (self.get(Id::ANGLE_MAX) / 100.0).to_radians();
+        gains.max_yaw_rate_rps = self.get(Id::ATC_RATE_Y_MAX).to_radians();
+        gains.max_speed_mps = self.get(Id::WPNAV_SPEED) / 100.0;
+        gains.max_climb_mps = self.get(Id::WPNAV_SPEED_UP) / 100.0;
+        gains.max_descent_mps = self.get(Id::WPNAV_SPEED_DN) / 100.0;
+    }
+
+    /// Writes the noise settings into the simulator's noise model.
+    pub fn apply_noise(&self, noise: &mut NoiseConfig) {
+        noise.depth_std_m = self.get(Id::SIM_DEPTH_STD);
+        noise.depth_dropout = self.get(Id::SIM_DEPTH_DROP);
+        noise.depth_latency_frames = self.get(Id::SIM_DEPTH_LAT) as usize;
+        noise.lidar_std_m = self.get(Id::SIM_LIDAR_STD);
+    }
+
+    /// Whether the depth camera is failed (SIM_DEPTH_FAIL).
+    pub fn depth_failed(&self) -> bool {
+        self.get(Id::SIM_DEPTH_FAIL) != 0.0
+    }
+
+    /// Whether the lidar is failed (SIM_LIDAR_FAIL).
+    pub fn lidar_failed(&self) -> bool {
+        self.get(Id::SIM_LIDAR_FAIL) != 0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> Params {
+        Params::new(&Startup {
+            gains: ControllerGains::default(),
+            noise: NoiseConfig::default(),
+            camera_rate_hz: 15.0,
+            speedup: 1.0,
+        })
+    }
+
+    #[test]
+    fn names_fit_and_are_unique() {
+        for (i, d) in DEFS.iter().enumerate() {
+            assert!(d.name.len() <= 16 && d.name.is_ascii(), "{}", d.name);
+            assert_eq!(params().index_of(d.name), Some(i));
+            assert!(d.min <= d.max);
+        }
+    }
+
+    #[test]
+    fn start_values_are_in_range_and_round_trip_into_gains() {
+        let p = params();
+        for (i, d) in DEFS.iter().enumerate() {
+            let v = p.at(i).unwrap().1;
+            assert!((d.min..=d.max).contains(&v), "{} = {v}", d.name);
+        }
+        let mut g = ControllerGains::default();
+        p.apply_gains(&mut g);
+        let d = ControllerGains::default();
+        assert!((g.max_speed_mps - d.max_speed_mps).abs() < 1e-5);
+        assert!((g.max_tilt_rad - d.max_tilt_rad).abs() < 1e-3);
+        assert!((g.max_yaw_rate_rps - d.max_yaw_rate_rps).abs() < 1e-5);
+    }
+
+    #[test]
+    fn set_rounds_clamps_and_refuses() {
+        let mut p = params();
+        assert_eq!(p.set("LAND_SPEED", 44.6).unwrap().1, 45.0);
+        assert_eq!(p.set("GUID_TIMEOUT", 99.0).unwrap().1, 5.0);
+        assert_eq!(p.settings().guided_timeout_s, 5.0);
+        assert!(matches!(p.set("NOPE", 1.0), Err(ParamError::Unknown(_))));
+        assert!(matches!(p.set("GUID_TIMEOUT", f32::NAN), Err(ParamError::NotFinite { .. })));
+        assert_eq!(p.get(Id::GUID_TIMEOUT), 5.0);
+        p.set("WPNAV_SPEED", 100.0).unwrap();
+        let mut g = ControllerGains::default();
+        p.apply_gains(&mut g);
+        assert_eq!(g.max_speed_mps, 1.0);
+    }
+}

@@ -1,0 +1,606 @@
+//! Telemetry: the vehicle's state as MAVLink messages, and per-link stream rates.
+//!
+//! Unlike ArduCopter, whose streams are silent until a ground station asks (SRn_* = 0 on SITL's
+//! extra ports), every link gets [`DEFAULT_RATES`] from the start, so a bare pymavlink script sees
+//! ATTITUDE and positions without asking. REQUEST_DATA_STREAM sets ArduPilot's stream groups;
+//! SET_MESSAGE_INTERVAL sets one message; both per link. Rates are in simulated time.
+
+// REQUEST_DATA_STREAM is deprecated in MAVLink but ArduPilot and MAVProxy still use it.
+#![allow(deprecated)]
+
+use std::f32::consts::TAU;
+
+use mavlink::dialects::ardupilotmega::{
+    ATTITUDE_DATA, AUTOPILOT_VERSION_DATA, DISTANCE_SENSOR_DATA, EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA,
+    GPS_RAW_INT_DATA, GpsFixType, HEARTBEAT_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, MISSION_CURRENT_DATA,
+    MavAutopilot, MavDataStream, MavDistanceSensor, MavLandedState, MavMessage, MavModeFlag, MavProtocolCapability,
+    MavSensorOrientation, MavState, MavSysStatusSensor, MavSysStatusSensorExtended, MavType, MavVtolState,
+    MissionState, SYS_STATUS_DATA, SYSTEM_TIME_DATA, VFR_HUD_DATA,
+};
+
+use depthnav_contract::frames::{enu_to_ned, enu_yaw_to_ned};
+
+use super::autopilot::{LandedState, Mode};
+use super::geo::GeoOrigin;
+
+/// HEARTBEAT.
+pub const HEARTBEAT: u32 = 0;
+/// SYS_STATUS.
+pub const SYS_STATUS: u32 = 1;
+/// SYSTEM_TIME.
+pub const SYSTEM_TIME: u32 = 2;
+/// GPS_RAW_INT.
+pub const GPS_RAW_INT: u32 = 24;
+/// ATTITUDE.
+pub const ATTITUDE: u32 = 30;
+/// LOCAL_POSITION_NED.
+pub const LOCAL_POSITION_NED: u32 = 32;
+/// GLOBAL_POSITION_INT.
+pub const GLOBAL_POSITION_INT: u32 = 33;
+/// MISSION_CURRENT.
+pub const MISSION_CURRENT: u32 = 42;
+/// VFR_HUD.
+pub const VFR_HUD: u32 = 74;
+/// DISTANCE_SENSOR.
+pub const DISTANCE_SENSOR: u32 = 132;
+/// AUTOPILOT_VERSION.
+pub const AUTOPILOT_VERSION: u32 = 148;
+/// EXTENDED_SYS_STATE.
+pub const EXTENDED_SYS_STATE: u32 = 245;
+/// HOME_POSITION.
+pub const HOME_POSITION: u32 = 242;
+
+/// Messages that can be streamed, each with its unrequested rate, Hz (0 = off until asked).
+pub const DEFAULT_RATES: [(u32, f32); 12] = [
+    (HEARTBEAT, 1.0),
+    (SYS_STATUS, 2.0),
+    (ATTITUDE, 4.0),
+    (LOCAL_POSITION_NED, 4.0),
+    (GLOBAL_POSITION_INT, 4.0),
+    (VFR_HUD, 4.0),
+    (GPS_RAW_INT, 0.0),
+    (SYSTEM_TIME, 0.0),
+    (MISSION_CURRENT, 0.0),
+    (DISTANCE_SENSOR, 0.0),
+    (EXTENDED_SYS_STATE, 0.0),
+    (HOME_POSITION, 0.0),
+];
+
+/// ArduCopter's stream groups (`MAV_DATA_STREAM`), limited to the messages above.
+fn stream_group(stream: MavDataStream) -> &'static [u32] {
+    match stream {
+        MavDataStream::MAV_DATA_STREAM_EXTENDED_STATUS => {
+            &[SYS_STATUS, GPS_RAW_INT, MISSION_CURRENT, EXTENDED_SYS_STATE]
+        }
+        MavDataStream::MAV_DATA_STREAM_POSITION => &[GLOBAL_POSITION_INT, LOCAL_POSITION_NED],
+        MavDataStream::MAV_DATA_STREAM_EXTRA1 => &[ATTITUDE],
+        MavDataStream::MAV_DATA_STREAM_EXTRA2 => &[VFR_HUD],
+        MavDataStream::MAV_DATA_STREAM_EXTRA3 => &[SYSTEM_TIME, DISTANCE_SENSOR],
+        MavDataStream::MAV_DATA_STREAM_ALL => &[
+            SYS_STATUS,
+            GPS_RAW_INT,
+            MISSION_CURRENT,
+            EXTENDED_SYS_STATE,
+            GLOBAL_POSITION_INT,
+            LOCAL_POSITION_NED,
+            ATTITUDE,
+            VFR_HUD,
+            SYSTEM_TIME,
+            DISTANCE_SENSOR,
+        ],
+        _ => &[],
+    }
+}
+
+/// One link's stream schedule.
+#[derive(Debug, Clone)]
+pub struct Streams {
+    /// Interval per [`DEFAULT_RATES`] entry, s of simulated time; `None` = off.
+    interval_s: [Option<f64>; DEFAULT_RATES.len()],
+    next_s: [f64; DEFAULT_RATES.len()],
+}
+
+fn rate_to_interval(hz: f32) -> Option<f64> {
+    (hz > 0.0 && hz.is_finite()).then(|| 1.0 / hz as f64)
+}
+
+impl Default for Streams {
+    fn default() -> Self {
+        Self { interval_s: DEFAULT_RATES.map(|(_, hz)| rate_to_interval(hz)), next_s: [0.0; DEFAULT_RATES.len()] }
+    }
+}
+
+impl Streams {
+    fn slot(message_id: u32) -> Option<usize> {
+        DEFAULT_RATES.iter().position(|(id, _)| *id == message_id)
+    }
+
+    /// Whether `message_id` can be streamed.
+    pub fn streamable(message_id: u32) -> bool {
+        Self::slot(message_id).is_some()
+    }
+
+    /// SET_MESSAGE_INTERVAL: `interval_us` > 0 sets it, 0 restores the default, −1 stops it.
+    /// Returns `false` for a message that cannot be streamed or a bad interval.
+    pub fn set_interval(&mut self, message_id: u32, interval_us: f32, now_s: f64) -> bool {
+        let Some(i) = Self::slot(message_id) else { return false };
+        self.interval_s[i] = if interval_us == -1.0 {
+            None
+        } else if interval_us == 0.0 {
+            rate_to_interval(DEFAULT_RATES[i].1)
+        } else if interval_us.is_finite() && interval_us > 0.0 {
+            Some(interval_us as f64 * 1e-6)
+        } else {
+            return false;
+        };
+        self.next_s[i] = now_s;
+        true
+    }
+
+    /// The interval of `message_id`, µs: −1 when off, 0 when it cannot be streamed (as
+    /// MESSAGE_INTERVAL reports it).
+    pub fn interval_us(&self, message_id: u32) -> i32 {
+        match Self::slot(message_id) {
+            None => 0,
+            Some(i) => self.interval_s[i].map_or(-1, |s| (s * 1e6).round() as i32),
+        }
+    }
+
+    /// REQUEST_DATA_STREAM: sets every message of the group to `rate_hz` (or off when `start` is
+    /// false or the rate is 0).
+    pub fn request_data_stream(&mut self, stream: MavDataStream, rate_hz: u16, start: bool, now_s: f64) {
+        for id in stream_group(stream) {
+            if let Some(i) = Self::slot(*id) {
+                self.interval_s[i] = if start { rate_to_interval(rate_hz as f32) } else { None };
+                self.next_s[i] = now_s;
+            }
+        }
+    }
+
+    /// Calls `send` with each message id due at `now_s`, and schedules its next time.
+    pub fn due(&mut self, now_s: f64, mut send: impl FnMut(u32)) {
+        for (i, (id, _)) in DEFAULT_RATES.iter().enumerate() {
+            let Some(interval) = self.interval_s[i] else { continue };
+            if now_s + 1e-9 >= self.next_s[i] {
+                send(*id);
+                // Keep the phase; after a stall (or a rate change) restart from now, never burst.
+                self.next_s[i] = (self.next_s[i] + interval).max(now_s);
+                if self.next_s[i] <= now_s {
+                    self.next_s[i] = now_s + interval;
+                }
+            }
+        }
+    }
+}
+
+/// Everything telemetry reports, gathered once per step (world ENU unless stated).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Snapshot {
+    /// Simulated time since boot, s.
+    pub time_s: f64,
+    /// Unix time at boot, µs (SYSTEM_TIME adds the simulated time to it).
+    pub boot_unix_us: u64,
+    /// Body centre, m.
+    pub position: [f32; 3],
+    /// Velocity, m/s.
+    pub velocity: [f32; 3],
+    /// Roll, pitch, yaw in MAVLink's convention (FRD body in NED: yaw clockwise from north), rad.
+    pub attitude_ned: [f32; 3],
+    /// Body rates, FRD, rad/s.
+    pub rates_frd: [f32; 3],
+    /// Home (local origin), m.
+    pub home: [f32; 3],
+    /// Home's geodetic position.
+    pub geo: GeoOrigin,
+    /// Motors armed.
+    pub armed: bool,
+    /// Flight mode.
+    pub mode: Mode,
+    /// Crashed (or in failsafe): system_status CRITICAL.
+    pub critical: bool,
+    /// Landed state.
+    pub landed_state: LandedState,
+    /// Throttle, percent of full thrust.
+    pub throttle_pct: u16,
+    /// Lidar nearest return, m; `None` when the lidar has failed.
+    pub lidar_min_m: Option<f32>,
+    /// Lidar range, m.
+    pub lidar_range_m: [f32; 2],
+    /// Depth camera healthy.
+    pub depth_healthy: bool,
+    /// Pre-arm checks pass.
+    pub prearm_ok: bool,
+    /// Mission item AUTO flies next.
+    pub mission_seq: u16,
+    /// Mission items, home included.
+    pub mission_count: u16,
+    /// AUTO is flying the mission.
+    pub mission_running: bool,
+}
+
+impl Snapshot {
+    fn time_boot_ms(&self) -> u32 {
+        (self.time_s * 1000.0) as u32
+    }
+
+    fn local_ned(&self) -> [f32; 3] {
+        enu_to_ned([
+            self.position[0] - self.home[0],
+            self.position[1] - self.home[1],
+            self.position[2] - self.home[2],
+        ])
+    }
+
+    fn global(&self) -> (i32, i32, i32, i32) {
+        let (lat, lon) = self.geo.to_global([self.position[0] - self.home[0], self.position[1] - self.home[1]]);
+        let rel_mm = ((self.position[2] - self.home[2]) * 1000.0).round() as i32;
+        let alt_mm = (self.geo.alt_amsl_m * 1000.0).round() as i32 + rel_mm;
+        (lat, lon, alt_mm, rel_mm)
+    }
+
+    fn heading_cdeg(&self) -> u16 {
+        let deg = self.attitude_ned[2].to_degrees().rem_euclid(360.0);
+        ((deg * 100.0).round() as u32 % 36000) as u16
+    }
+}
+
+/// Builds one streamed message from the snapshot; `None` when it has nothing to say (a failed
+/// lidar sends no DISTANCE_SENSOR).
+pub fn build(message_id: u32, s: &Snapshot) -> Option<MavMessage> {
+    Some(match message_id {
+        HEARTBEAT => heartbeat(s),
+        SYS_STATUS => sys_status(s),
+        SYSTEM_TIME => MavMessage::SYSTEM_TIME(SYSTEM_TIME_DATA {
+            time_unix_usec: s.boot_unix_us + (s.time_s * 1e6) as u64,
+            time_boot_ms: s.time_boot_ms(),
+        }),
+        GPS_RAW_INT => {
+            let (lat, lon, alt, _) = s.global();
+            let v = enu_to_ned(s.velocity);
+            let ground = (v[0] * v[0] + v[1] * v[1]).sqrt();
+            let cog = v[1].atan2(v[0]).to_degrees().rem_euclid(360.0);
+            MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+                time_usec: (s.time_s * 1e6) as u64,
+                lat,
+                lon,
+                alt,
+                eph: 121,
+                epv: 200,
+                vel: (ground * 100.0).round() as u16,
+                cog: ((cog * 100.0).round() as u32 % 36000) as u16,
+                fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
+                satellites_visible: 10,
+                alt_ellipsoid: alt,
+                h_acc: 300,
+                v_acc: 500,
+                vel_acc: 100,
+                hdg_acc: 0,
+                yaw: 0,
+            })
+        }
+        ATTITUDE => MavMessage::ATTITUDE(ATTITUDE_DATA {
+            time_boot_ms: s.time_boot_ms(),
+            roll: s.attitude_ned[0],
+            pitch: s.attitude_ned[1],
+            yaw: s.attitude_ned[2],
+            rollspeed: s.rates_frd[0],
+            pitchspeed: s.rates_frd[1],
+            yawspeed: s.rates_frd[2],
+        }),
+        LOCAL_POSITION_NED => {
+            let p = s.local_ned();
+            let v = enu_to_ned(s.velocity);
+            MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+                time_boot_ms: s.time_boot_ms(),
+                x: p[0],
+                y: p[1],
+                z: p[2],
+                vx: v[0],
+                vy: v[1],
+                vz: v[2],
+            })
+        }
+        GLOBAL_POSITION_INT => {
+            let (lat, lon, alt, relative_alt) = s.global();
+            let v = enu_to_ned(s.velocity);
+            let cms = |x: f32| (x * 100.0).round().clamp(i16::MIN as f32, i16::MAX as f32) as i16;
+            MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+                time_boot_ms: s.time_boot_ms(),
+                lat,
+                lon,
+                alt,
+                relative_alt,
+                vx: cms(v[0]),
+                vy: cms(v[1]),
+                vz: cms(v[2]),
+                hdg: s.heading_cdeg(),
+            })
+        }
+        MISSION_CURRENT => mission_current(s),
+        VFR_HUD => {
+            let ground = (s.velocity[0].powi(2) + s.velocity[1].powi(2)).sqrt();
+            MavMessage::VFR_HUD(VFR_HUD_DATA {
+                airspeed: ground,
+                groundspeed: ground,
+                alt: (s.global().2 as f32) / 1000.0,
+                climb: s.velocity[2],
+                heading: (s.heading_cdeg() / 100) as i16,
+                throttle: s.throttle_pct,
+            })
+        }
+        DISTANCE_SENSOR => {
+            let d = s.lidar_min_m?;
+            let cm = |m: f32| (m * 100.0).round().clamp(0.0, u16::MAX as f32) as u16;
+            MavMessage::DISTANCE_SENSOR(DISTANCE_SENSOR_DATA {
+                time_boot_ms: s.time_boot_ms(),
+                min_distance: cm(s.lidar_range_m[0]),
+                max_distance: cm(s.lidar_range_m[1]),
+                current_distance: cm(d),
+                mavtype: MavDistanceSensor::MAV_DISTANCE_SENSOR_LASER,
+                id: 0,
+                // The nearest return of a 360° scan has no fixed direction.
+                orientation: MavSensorOrientation::MAV_SENSOR_ROTATION_NONE,
+                covariance: 0,
+                horizontal_fov: TAU,
+                vertical_fov: 0.0,
+                quaternion: [0.0; 4],
+                signal_quality: 0,
+            })
+        }
+        EXTENDED_SYS_STATE => MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
+            vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
+            landed_state: match s.landed_state {
+                LandedState::OnGround => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
+                LandedState::Takeoff => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
+                LandedState::InAir => MavLandedState::MAV_LANDED_STATE_IN_AIR,
+                LandedState::Landing => MavLandedState::MAV_LANDED_STATE_LANDING,
+            },
+        }),
+        HOME_POSITION => home_position(s),
+        AUTOPILOT_VERSION => autopilot_version(),
+        _ => return None,
+    })
+}
+
+/// HEARTBEAT as ArduCopter sends it.
+pub fn heartbeat(s: &Snapshot) -> MavMessage {
+    let mut base = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        | MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED;
+    if s.mode.guided_flag() {
+        base |= MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED;
+    }
+    if s.armed {
+        base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
+    }
+    let system_status = if s.critical {
+        MavState::MAV_STATE_CRITICAL
+    } else if s.armed {
+        MavState::MAV_STATE_ACTIVE
+    } else {
+        MavState::MAV_STATE_STANDBY
+    };
+    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        custom_mode: s.mode.number(),
+        mavtype: MavType::MAV_TYPE_QUADROTOR,
+        autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+        base_mode: base,
+        system_status,
+        mavlink_version: 3,
+    })
+}
+
+fn sys_status(s: &Snapshot) -> MavMessage {
+    use MavSysStatusSensor as S;
+    let always = S::MAV_SYS_STATUS_SENSOR_3D_GYRO
+        | S::MAV_SYS_STATUS_SENSOR_3D_ACCEL
+        | S::MAV_SYS_STATUS_SENSOR_3D_MAG
+        | S::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+        | S::MAV_SYS_STATUS_SENSOR_GPS
+        | S::MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+        | S::MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+        | S::MAV_SYS_STATUS_SENSOR_YAW_POSITION
+        | S::MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+        | S::MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+        | S::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+        | S::MAV_SYS_STATUS_AHRS
+        | S::MAV_SYS_STATUS_SENSOR_BATTERY
+        | S::MAV_SYS_STATUS_PREARM_CHECK;
+    // The lidar is the "laser position" sensor, the depth camera the proximity sensor.
+    let present = always | S::MAV_SYS_STATUS_SENSOR_LASER_POSITION | S::MAV_SYS_STATUS_SENSOR_PROXIMITY;
+    // ArduPilot reports the geofence healthy (not breached) even when there is no fence; MAVProxy
+    // says "fence breach" otherwise.
+    let mut health = always | S::MAV_SYS_STATUS_GEOFENCE;
+    if s.lidar_min_m.is_some() {
+        health |= S::MAV_SYS_STATUS_SENSOR_LASER_POSITION;
+    }
+    if s.depth_healthy {
+        health |= S::MAV_SYS_STATUS_SENSOR_PROXIMITY;
+    }
+    if !s.prearm_ok {
+        health.remove(S::MAV_SYS_STATUS_PREARM_CHECK);
+    }
+    MavMessage::SYS_STATUS(SYS_STATUS_DATA {
+        onboard_control_sensors_present: present,
+        onboard_control_sensors_enabled: present,
+        onboard_control_sensors_health: health,
+        load: 0,
+        voltage_battery: 12_600,
+        current_battery: if s.armed { 1000 } else { 0 },
+        drop_rate_comm: 0,
+        errors_comm: 0,
+        errors_count1: 0,
+        errors_count2: 0,
+        errors_count3: 0,
+        errors_count4: 0,
+        battery_remaining: 100,
+        onboard_control_sensors_present_extended: MavSysStatusSensorExtended::empty(),
+        onboard_control_sensors_enabled_extended: MavSysStatusSensorExtended::empty(),
+        onboard_control_sensors_health_extended: MavSysStatusSensorExtended::empty(),
+    })
+}
+
+/// MISSION_CURRENT, with its MAVLink 2 extensions.
+pub fn mission_current(s: &Snapshot) -> MavMessage {
+    let state = if s.mission_count <= 1 {
+        MissionState::MISSION_STATE_NO_MISSION
+    } else if s.mission_running {
+        MissionState::MISSION_STATE_ACTIVE
+    } else if s.mode == Mode::Auto {
+        MissionState::MISSION_STATE_PAUSED
+    } else {
+        MissionState::MISSION_STATE_NOT_STARTED
+    };
+    MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+        seq: s.mission_seq,
+        total: s.mission_count.saturating_sub(1),
+        mission_state: state,
+        mission_mode: u8::from(s.mode == Mode::Auto),
+        mission_id: 0,
+        fence_id: 0,
+        rally_points_id: 0,
+    })
+}
+
+/// HOME_POSITION.
+pub fn home_position(s: &Snapshot) -> MavMessage {
+    let (lat, lon) = s.geo.origin_e7();
+    MavMessage::HOME_POSITION(HOME_POSITION_DATA {
+        latitude: lat,
+        longitude: lon,
+        altitude: (s.geo.alt_amsl_m * 1000.0).round() as i32,
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        q: [1.0, 0.0, 0.0, 0.0],
+        approach_x: 0.0,
+        approach_y: 0.0,
+        approach_z: 0.0,
+        time_usec: (s.time_s * 1e6) as u64,
+    })
+}
+
+/// The firmware version reported: ArduCopter 4.5.0, official.
+pub const FLIGHT_SW_VERSION: u32 = (4 << 24) | (5 << 16) | 255;
+
+/// AUTOPILOT_VERSION with the capabilities this vehicle has.
+pub fn autopilot_version() -> MavMessage {
+    use MavProtocolCapability as C;
+    #[allow(deprecated)]
+    let capabilities = C::MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+        | C::MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+        | C::MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        | C::MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+        | C::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+        | C::MAV_PROTOCOL_CAPABILITY_MAVLINK2
+        | C::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST;
+    MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
+        capabilities,
+        uid: 0x6465_7074_686e_6176, // "depthnav"
+        flight_sw_version: FLIGHT_SW_VERSION,
+        middleware_sw_version: 0,
+        os_sw_version: 0,
+        board_version: 0,
+        vendor_id: 0,
+        product_id: 0,
+        flight_custom_version: [0; 8],
+        middleware_custom_version: [0; 8],
+        os_custom_version: [0; 8],
+        uid2: [0; 18],
+    })
+}
+
+/// Roll, pitch, yaw (MAVLink convention) and FRD rates from an FLU→ENU attitude and FLU rates.
+pub fn attitude_ned(attitude: &nalgebra::UnitQuaternion<f32>, rates_flu: [f32; 3]) -> ([f32; 3], [f32; 3]) {
+    // Rz(yaw)·Ry(pitch)·Rx(roll) in ENU/FLU: roll is the same about the forward axis, pitch about
+    // the left axis is nose-down positive (FRD: nose-up), yaw turns from CCW-from-east to CW-from-north.
+    let (roll, pitch, yaw) = attitude.euler_angles();
+    ([roll, -pitch, enu_yaw_to_ned(yaw)], depthnav_contract::frames::flu_frd(rates_flu))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::UnitQuaternion;
+
+    fn snapshot() -> Snapshot {
+        Snapshot {
+            time_s: 12.5,
+            boot_unix_us: 1_700_000_000_000_000,
+            position: [1.0, 2.0, 1.6],
+            velocity: [0.5, 0.0, 0.1],
+            attitude_ned: [0.0, 0.0, 1.0],
+            rates_frd: [0.0; 3],
+            home: [0.0, 0.0, 0.1],
+            geo: GeoOrigin::default(),
+            armed: true,
+            mode: Mode::Guided,
+            critical: false,
+            landed_state: LandedState::InAir,
+            throttle_pct: 50,
+            lidar_min_m: Some(1.25),
+            lidar_range_m: [0.05, 12.0],
+            depth_healthy: true,
+            prearm_ok: true,
+            mission_seq: 1,
+            mission_count: 1,
+            mission_running: false,
+        }
+    }
+
+    #[test]
+    fn heartbeat_flags_follow_ardupilot() {
+        let MavMessage::HEARTBEAT(h) = heartbeat(&snapshot()) else { panic!() };
+        assert_eq!(h.custom_mode, 4);
+        assert!(h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED | MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED));
+        assert_eq!(h.system_status, MavState::MAV_STATE_ACTIVE);
+        let s = Snapshot { armed: false, mode: Mode::Stabilize, ..snapshot() };
+        let MavMessage::HEARTBEAT(h) = heartbeat(&s) else { panic!() };
+        assert!(!h.base_mode.intersects(MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED | MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED));
+        assert_eq!(h.system_status, MavState::MAV_STATE_STANDBY);
+        let MavMessage::HEARTBEAT(h) = heartbeat(&Snapshot { critical: true, ..s }) else { panic!() };
+        assert_eq!(h.system_status, MavState::MAV_STATE_CRITICAL);
+    }
+
+    #[test]
+    fn positions_are_ned_relative_to_home() {
+        let Some(MavMessage::LOCAL_POSITION_NED(p)) = build(LOCAL_POSITION_NED, &snapshot()) else { panic!() };
+        assert_eq!((p.x, p.y), (2.0, 1.0));
+        assert!((p.z + 1.5).abs() < 1e-6 && (p.vz + 0.1).abs() < 1e-6);
+        let Some(MavMessage::GLOBAL_POSITION_INT(g)) = build(GLOBAL_POSITION_INT, &snapshot()) else { panic!() };
+        assert_eq!(g.relative_alt, 1500);
+        assert_eq!(g.alt, 584_000 + 1500);
+        assert_eq!(g.hdg, 5730);
+        assert!(g.lat > GeoOrigin::default().origin_e7().0);
+    }
+
+    #[test]
+    fn streams_default_on_and_follow_requests() {
+        let mut s = Streams::default();
+        let mut sent = Vec::new();
+        s.due(0.0, |id| sent.push(id));
+        assert!(sent.contains(&ATTITUDE) && sent.contains(&HEARTBEAT) && !sent.contains(&GPS_RAW_INT));
+        assert_eq!(s.interval_us(ATTITUDE), 250_000);
+        assert!(s.set_interval(ATTITUDE, 50_000.0, 0.0));
+        assert_eq!(s.interval_us(ATTITUDE), 50_000);
+        let mut n = 0;
+        for step in 0..100 {
+            s.due(step as f64 * 0.01, |id| n += usize::from(id == ATTITUDE));
+        }
+        assert_eq!(n, 20); // 1 s at 20 Hz
+        assert!(s.set_interval(ATTITUDE, -1.0, 1.0));
+        assert_eq!(s.interval_us(ATTITUDE), -1);
+        assert!(!s.set_interval(12345, 1000.0, 1.0));
+        s.request_data_stream(MavDataStream::MAV_DATA_STREAM_EXTRA3, 2, true, 1.0);
+        assert_eq!(s.interval_us(SYSTEM_TIME), 500_000);
+    }
+
+    #[test]
+    fn attitude_conversion() {
+        // Facing north, nose 0.1 rad up: ENU yaw π/2, FLU pitch −0.1 (about the left axis).
+        let q = UnitQuaternion::from_euler_angles(0.2, -0.1, std::f32::consts::FRAC_PI_2);
+        let (att, rates) = attitude_ned(&q, [0.1, 0.2, 0.3]);
+        assert!((att[0] - 0.2).abs() < 1e-5 && (att[1] - 0.1).abs() < 1e-5 && att[2].abs() < 1e-5, "{att:?}");
+        assert_eq!(rates, [0.1, -0.2, -0.3]);
+    }
+}

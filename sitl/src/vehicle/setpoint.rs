@@ -1,0 +1,117 @@
+//! What the controller is asked to do: horizontal, vertical and yaw setpoints.
+
+/// Horizontal motion demanded of the vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum HorizontalSetpoint {
+    /// Velocity in the yaw-aligned level frame (forward = the heading, left = 90° CCW of it), m/s.
+    Body {
+        /// Forward speed, m/s.
+        forward_mps: f32,
+        /// Leftward speed, m/s.
+        left_mps: f32,
+    },
+    /// Velocity in the world ENU frame, m/s.
+    World {
+        /// Eastward speed, m/s.
+        east_mps: f32,
+        /// Northward speed, m/s.
+        north_mps: f32,
+    },
+    /// Position to hold or fly to, m, world ENU: P on the position error gives the velocity setpoint,
+    /// capped at `max_speed_mps`.
+    Position {
+        /// East coordinate, m.
+        east_m: f32,
+        /// North coordinate, m.
+        north_m: f32,
+    },
+}
+
+/// Vertical motion demanded of the vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum VerticalSetpoint {
+    /// Height of the body centre above the floor (world z), m. Resting on the floor is
+    /// `gear_height_m` (0.1 m by default), not 0.
+    Altitude {
+        /// Target world z of the body centre, m.
+        metres: f32,
+    },
+    /// Climb rate, m/s, positive up; clamped to `[-max_descent_mps, max_climb_mps]`.
+    ClimbRate {
+        /// Vertical speed, m/s.
+        mps: f32,
+    },
+}
+
+/// Yaw motion demanded of the vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum YawSetpoint {
+    /// Yaw rate, rad/s, counter-clockwise seen from above positive (turn left).
+    Rate {
+        /// Yaw rate, rad/s.
+        rps: f32,
+    },
+    /// Heading to turn to, rad, counter-clockwise from east (ENU); any value, wrapped internally.
+    Heading {
+        /// Target yaw, rad.
+        rad: f32,
+    },
+}
+
+/// A complete setpoint: one horizontal, one vertical and one yaw demand.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Setpoint {
+    /// Horizontal velocity or position.
+    pub horizontal: HorizontalSetpoint,
+    /// Altitude or climb rate.
+    pub vertical: VerticalSetpoint,
+    /// Yaw rate or heading.
+    pub yaw: YawSetpoint,
+}
+
+impl Setpoint {
+    /// Hold still at `altitude_m` (world z of the body centre, m): zero horizontal velocity, zero yaw rate.
+    pub fn hover(altitude_m: f32) -> Self {
+        Self::body(0.0, 0.0, altitude_m)
+    }
+
+    /// The policy's command: `forward_mps` along the heading, `yaw_rate_rps` (CCW positive), altitude held
+    /// at `altitude_m` (m).
+    pub fn body(forward_mps: f32, yaw_rate_rps: f32, altitude_m: f32) -> Self {
+        Self {
+            horizontal: HorizontalSetpoint::Body { forward_mps, left_mps: 0.0 },
+            vertical: VerticalSetpoint::Altitude { metres: altitude_m },
+            yaw: YawSetpoint::Rate { rps: yaw_rate_rps },
+        }
+    }
+
+    /// No motion demanded: zero velocity, zero climb rate, zero yaw rate. On the floor it keeps the
+    /// vehicle there (motors at idle) once armed.
+    pub fn still() -> Self {
+        Self {
+            horizontal: HorizontalSetpoint::World { east_mps: 0.0, north_mps: 0.0 },
+            vertical: VerticalSetpoint::ClimbRate { mps: 0.0 },
+            yaw: YawSetpoint::Rate { rps: 0.0 },
+        }
+    }
+
+    /// True if every number in the setpoint is finite (no NaN or infinity).
+    pub fn is_finite(&self) -> bool {
+        let horizontal = match self.horizontal {
+            HorizontalSetpoint::Body { forward_mps: a, left_mps: b }
+            | HorizontalSetpoint::World { east_mps: a, north_mps: b }
+            | HorizontalSetpoint::Position { east_m: a, north_m: b } => {
+                a.is_finite() && b.is_finite()
+            }
+        };
+        let vertical = match self.vertical {
+            VerticalSetpoint::Altitude { metres: v } | VerticalSetpoint::ClimbRate { mps: v } => {
+                v.is_finite()
+            }
+        };
+        let yaw = match self.yaw {
+            YawSetpoint::Rate { rps: v } | YawSetpoint::Heading { rad: v } => v.is_finite(),
+        };
+        horizontal && vertical && yaw
+    }
+}

@@ -1,0 +1,367 @@
+"""The real `companion` binary against a scripted autopilot (pymavlink TCP server) and a scripted depth
+camera (UDP, the contract's wire format): it commands only an armed, GUIDED, flying vehicle; sends
+BODY_NED velocity + yaw-rate setpoints (type_mask 1479) at the policy rate of the frames' own clock;
+stops and says why when frames stop or go bad; goes silent when the heartbeat is lost; refuses bad
+models with a clear message. The flights against the real SITL are in test_hil_*.py.
+
+The model is a seeded random network with the shipped interface (companion/tests/fixtures/make_onnx.py):
+these tests check the plumbing, not the policy.
+"""
+
+import os
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+import zlib
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+PYTHON = sys.executable
+GUIDED = 4
+ACTIVE = mavutil.mavlink.MAV_STATE_ACTIVE
+STANDBY = mavutil.mavlink.MAV_STATE_STANDBY
+ARMED = mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+CUSTOM = mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+BODY_NED = 8
+TYPE_MASK_VELOCITY_YAW_RATE = 1479
+FORWARD_SPEEDS = {0.4, 0.8}
+YAW_RATES = {-0.5, -0.25, 0.0, 0.25, 0.5}
+
+
+# ---------------------------------------------------------------- helpers shared with test_hil_*.py
+
+
+def cargo_binary(name: str, package: str, release: bool = False) -> Path:
+    """Builds `package`'s binary `name` with cargo and returns its path."""
+    cmd = ["cargo", "build", "-q", "-p", package, "--bin", name, "--message-format=json"]
+    if release:
+        cmd.append("--release")
+    out = subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True).stdout
+    import json
+
+    for line in out.splitlines():
+        msg = json.loads(line)
+        if msg.get("reason") == "compiler-artifact" and msg.get("executable") and msg["target"]["name"] == name:
+            return Path(msg["executable"])
+    raise RuntimeError(f"cargo did not report an executable for {package}/{name}")
+
+
+def make_fixture_models(out_dir: Path) -> Path:
+    subprocess.run([PYTHON, str(ROOT / "companion/tests/fixtures/make_onnx.py"), str(out_dir)], check=True)
+    return out_dir
+
+
+def free_port(kind: int = socket.SOCK_STREAM) -> int:
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def encode_depth_frame(counter: int, timestamp_us: int, width: int, height: int, depth_m) -> bytes:
+    """The contract's wire format (contract/src/wire.rs), written independently of the Rust encoder."""
+    header = b"DNDF" + struct.pack("<BBHHHIQ", 1, 1, width, height, 0, counter, timestamp_us)
+    if isinstance(depth_m, (int, float)):
+        pixels = struct.pack(f"<{width * height}f", *([float(depth_m)] * (width * height)))
+    else:
+        pixels = struct.pack(f"<{width * height}f", *depth_m)
+    body = header + pixels
+    return body + struct.pack("<I", zlib.crc32(body) & 0xFFFFFFFF)
+
+
+class DepthCamera:
+    """Sends frames of a constant scene to the companion over UDP, stamped on a camera clock."""
+
+    def __init__(self, port: int, rate_hz: float = 15.0, speedup: float = 1.0, width: int = 64, height: int = 48):
+        self.addr = ("127.0.0.1", port)
+        self.rate_hz, self.speedup = rate_hz, speedup
+        self.width, self.height = width, height
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.counter = 0
+        self.timestamp_us = 1_000_000
+        self.depth = (3.0 + (__import__("numpy").arange(width * height) % 37) * 0.1).tolist()
+
+    def send(self, frames: int) -> None:
+        """Sends `frames` frames, 1/rate apart in camera time and 1/(rate*speedup) apart in wall time."""
+        for _ in range(frames):
+            self.sock.sendto(encode_depth_frame(self.counter, self.timestamp_us, self.width, self.height, self.depth), self.addr)
+            self.counter += 1
+            self.timestamp_us += int(round(1e6 / self.rate_hz))
+            time.sleep(1.0 / (self.rate_hz * self.speedup))
+
+    def send_raw(self, data: bytes) -> None:
+        self.sock.sendto(data, self.addr)
+
+
+class FakeAutopilot:
+    """A pymavlink TCP server standing in for ArduCopter: heartbeats at 2 Hz with a settable state,
+    and a record of everything the companion sends."""
+
+    def __init__(self, port: int):
+        self.conn = mavutil.mavlink_connection(f"tcpin:127.0.0.1:{port}", source_system=1, source_component=1)
+        self.armed, self.mode, self.status = False, 0, STANDBY
+        self.beating = True
+        self.landed_state = None  # MAV_LANDED_STATE_* to send in EXTENDED_SYS_STATE, or None for none
+        self.received = []  # (wall time, message)
+        self.lock = threading.Lock()
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def set(self, armed: bool, mode: int, status: int) -> None:
+        self.armed, self.mode, self.status = armed, mode, status
+
+    def ready(self) -> None:
+        self.set(True, GUIDED, ACTIVE)
+
+    def _run(self) -> None:
+        next_beat = 0.0
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if self.beating and now >= next_beat and self.conn.port is not None:
+                base = CUSTOM | (ARMED | mavutil.mavlink.MAV_MODE_FLAG_GUIDED_ENABLED if self.armed else 0)
+                self.conn.mav.heartbeat_send(
+                    mavutil.mavlink.MAV_TYPE_QUADROTOR, mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.mode, self.status
+                )
+                if self.landed_state is not None:
+                    self.conn.mav.extended_sys_state_send(0, self.landed_state)
+                next_beat = now + 0.5
+            msg = self.conn.recv_match(blocking=True, timeout=0.05)
+            if msg is not None and msg.get_type() != "BAD_DATA":
+                with self.lock:
+                    self.received.append((time.monotonic(), msg))
+
+    def messages(self, kind: str, since: float = 0.0):
+        with self.lock:
+            return [m for t, m in self.received if t >= since and m.get_type() == kind]
+
+    def wait_for(self, kind: str, predicate=lambda m: True, since: float = 0.0, timeout: float = 5.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            for m in self.messages(kind, since):
+                if predicate(m):
+                    return m
+            time.sleep(0.02)
+        return None
+
+    def close(self) -> None:
+        self._stop.set()
+        self.thread.join(timeout=2)
+        self.conn.close()
+
+
+def is_stop(sp) -> bool:
+    return sp.vx == 0 and sp.vy == 0 and sp.vz == 0 and sp.yaw_rate == 0
+
+
+def start_companion(binary: Path, *args: str, log: Path) -> subprocess.Popen:
+    return subprocess.Popen([str(binary), *args], stdout=subprocess.DEVNULL, stderr=open(log, "w"), cwd=ROOT)
+
+
+def stop_process(proc: subprocess.Popen) -> int:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
+# ---------------------------------------------------------------- fixtures
+
+
+@pytest.fixture(scope="module")
+def companion_bin() -> Path:
+    return cargo_binary("companion", "companion")
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory) -> Path:
+    return make_fixture_models(tmp_path_factory.mktemp("models"))
+
+
+@pytest.fixture
+def rig(companion_bin, models, tmp_path):
+    """A companion connected to a fake autopilot and a camera, with its decision log and stderr."""
+    ap_port, depth_port = free_port(), free_port(socket.SOCK_DGRAM)
+    autopilot = FakeAutopilot(ap_port)
+    camera = DepthCamera(depth_port)
+    decisions = tmp_path / "decisions.csv"
+    stderr = tmp_path / "companion.log"
+    proc = start_companion(
+        companion_bin,
+        "--mavlink", f"tcpout:127.0.0.1:{ap_port}",
+        "--depth-listen", f"127.0.0.1:{depth_port}",
+        "--model", str(models / "good.onnx"),
+        "--decision-log", str(decisions),
+        "--status-interval-s", "1",
+        log=stderr,
+    )
+    assert autopilot.wait_for("HEARTBEAT", lambda m: m.type == mavutil.mavlink.MAV_TYPE_ONBOARD_CONTROLLER, timeout=10), (
+        "no companion heartbeat: " + stderr.read_text()
+    )
+    yield autopilot, camera, proc, decisions, stderr
+    stop_process(proc)
+    autopilot.close()
+
+
+# ---------------------------------------------------------------- tests
+
+
+def test_heartbeat_is_an_onboard_controller_at_1hz(rig):
+    autopilot, _, _, _, _ = rig
+    t0 = time.monotonic()
+    time.sleep(3.2)
+    beats = [m for m in autopilot.messages("HEARTBEAT", t0) if m.type == mavutil.mavlink.MAV_TYPE_ONBOARD_CONTROLLER]
+    assert 2 <= len(beats) <= 4, f"{len(beats)} heartbeats in 3.2 s"
+    assert beats[0].get_srcComponent() == 191
+    assert beats[0].autopilot == mavutil.mavlink.MAV_AUTOPILOT_INVALID
+
+
+def test_silent_unless_armed_guided_and_flying(rig):
+    autopilot, camera, _, _, _ = rig
+    for state in [(False, GUIDED, STANDBY), (True, GUIDED, STANDBY), (True, 5, ACTIVE)]:
+        autopilot.set(*state)
+        t0 = time.monotonic()
+        camera.send(15)
+        assert autopilot.messages("SET_POSITION_TARGET_LOCAL_NED", t0) == [], f"commanded in state {state}"
+
+
+def test_waits_for_the_takeoff_to_finish(rig):
+    """Armed, GUIDED and ACTIVE during a takeoff too: EXTENDED_SYS_STATE says when it is done."""
+    autopilot, camera, _, _, _ = rig
+    request = autopilot.wait_for(
+        "COMMAND_LONG", lambda m: m.command == mavutil.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL and int(m.param1) == 245
+    )
+    assert request is not None, "companion did not ask for EXTENDED_SYS_STATE"
+    autopilot.landed_state = mavutil.mavlink.MAV_LANDED_STATE_TAKEOFF
+    autopilot.ready()
+    time.sleep(0.8)
+    t0 = time.monotonic()
+    camera.send(15)
+    assert autopilot.messages("SET_POSITION_TARGET_LOCAL_NED", t0) == [], "commanded during the takeoff"
+    autopilot.landed_state = mavutil.mavlink.MAV_LANDED_STATE_IN_AIR
+    time.sleep(0.8)
+    t1 = time.monotonic()
+    camera.send(15)
+    assert any(not is_stop(m) for m in autopilot.messages("SET_POSITION_TARGET_LOCAL_NED", t1))
+
+
+def test_flies_body_ned_velocity_and_yaw_rate_at_the_policy_rate(rig):
+    autopilot, camera, _, decisions, _ = rig
+    autopilot.ready()
+    camera.send(3)  # a live stream before the handover
+    time.sleep(1.0)
+    t0 = time.monotonic()
+    camera.send(45)  # 3 s of a 15 Hz camera: 15 decisions at 5 Hz
+    time.sleep(0.3)
+    setpoints = [m for m in autopilot.messages("SET_POSITION_TARGET_LOCAL_NED", t0) if not is_stop(m)]
+    assert 14 <= len(setpoints) <= 16, f"{len(setpoints)} decisions for 45 frames at 15 Hz"
+    for sp in setpoints:
+        assert sp.coordinate_frame == BODY_NED
+        assert sp.type_mask == TYPE_MASK_VELOCITY_YAW_RATE
+        assert (sp.target_system, sp.target_component) == (1, 1)
+        assert round(sp.vx, 3) in FORWARD_SPEEDS and sp.vy == 0 and sp.vz == 0
+        assert round(sp.yaw_rate, 3) in YAW_RATES
+    assert autopilot.wait_for("STATUSTEXT", lambda m: "flying policy" in m.text)
+    rows = decisions.read_text().splitlines()
+    assert rows[0].startswith("wall_s,frame_timestamp_us,frame_counter,action")
+    assert len(rows) - 1 >= len(setpoints)
+
+
+def test_paced_by_frame_time_not_wall_time(rig):
+    """A simulator at 4x sends the same frames four times as fast: the same decisions per frame."""
+    autopilot, camera, _, _, _ = rig
+    autopilot.ready()
+    camera.speedup = 4.0
+    camera.send(3)
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    camera.send(60)  # 4 s of camera time in 1 s of wall time: 20 decisions
+    time.sleep(0.3)
+    setpoints = [m for m in autopilot.messages("SET_POSITION_TARGET_LOCAL_NED", t0) if not is_stop(m)]
+    assert 19 <= len(setpoints) <= 21, f"{len(setpoints)} decisions for 60 frames at 15 Hz camera time"
+
+
+def test_frames_stopping_commands_a_stop_then_fresh_frames_resume(rig):
+    autopilot, camera, _, _, _ = rig
+    autopilot.ready()
+    camera.send(15)
+    t_last = time.monotonic()
+    stop = autopilot.wait_for("SET_POSITION_TARGET_LOCAL_NED", is_stop, since=t_last, timeout=3)
+    assert stop is not None, "no stop after the frames stopped"
+    text = autopilot.wait_for("STATUSTEXT", lambda m: "no depth frame" in m.text, since=t_last)
+    assert text is not None and text.severity == mavutil.mavlink.MAV_SEVERITY_WARNING
+    # It keeps holding, at the policy rate, while nothing arrives.
+    time.sleep(1.0)
+    stops = [m for m in autopilot.messages("SET_POSITION_TARGET_LOCAL_NED", t_last) if is_stop(m)]
+    assert len(stops) >= 4
+    t_resume = time.monotonic()
+    camera.send(15)
+    assert autopilot.wait_for("STATUSTEXT", lambda m: "flying policy" in m.text, since=t_resume)
+    assert any(not is_stop(m) for m in autopilot.messages("SET_POSITION_TARGET_LOCAL_NED", t_resume))
+
+
+def test_bad_frames_are_dropped_and_stop_the_vehicle(rig):
+    autopilot, camera, _, _, stderr = rig
+    autopilot.ready()
+    camera.send(10)
+    good = encode_depth_frame(10_000, 99_000_000, 64, 48, 2.0)
+    t0 = time.monotonic()
+    damaged = bytearray(good)
+    damaged[100] ^= 0xFF
+    camera.send_raw(bytes(damaged))
+    assert autopilot.wait_for("STATUSTEXT", lambda m: "bad depth frame (checksum)" in m.text, since=t0)
+    assert autopilot.wait_for("SET_POSITION_TARGET_LOCAL_NED", is_stop, since=t0, timeout=2)
+    t1 = time.monotonic()
+    camera.send_raw(good[: len(good) // 2])  # a partial datagram
+    assert autopilot.wait_for("STATUSTEXT", lambda m: "truncated" in m.text, since=t1)
+    # A replayed old frame is not fresh: it does not resume flight.
+    t2 = time.monotonic()
+    camera.send_raw(encode_depth_frame(0, 1_000_000, 64, 48, 2.0))
+    assert autopilot.wait_for("STATUSTEXT", lambda m: "stale" in m.text, since=t2)
+    time.sleep(0.3)
+    assert all(is_stop(m) for m in autopilot.messages("SET_POSITION_TARGET_LOCAL_NED", t0))
+
+
+def test_heartbeat_lost_means_silence(rig):
+    autopilot, camera, _, _, _ = rig
+    autopilot.ready()
+    camera.send(10)
+    autopilot.beating = False
+    t0 = time.monotonic()
+    threading.Thread(target=camera.send, args=(75,), daemon=True).start()  # frames keep coming for 5 s
+    assert autopilot.wait_for("STATUSTEXT", lambda m: "heartbeat lost" in m.text, since=t0, timeout=6)
+    t_lost = time.monotonic()
+    time.sleep(1.5)
+    assert autopilot.messages("SET_POSITION_TARGET_LOCAL_NED", t_lost) == []
+
+
+@pytest.mark.parametrize(
+    "model, needle",
+    [("wrong_input.onnx", "input"), ("wrong_output.onnx", "output"), ("missing.onnx", "not found")],
+)
+def test_bad_model_is_refused_before_connecting(companion_bin, models, tmp_path, model, needle):
+    proc = subprocess.run(
+        [str(companion_bin), "--model", str(models / model), "--mavlink", f"tcpout:127.0.0.1:{free_port()}"],
+        capture_output=True, text=True, timeout=30,
+    )
+    assert proc.returncode == 3, proc.stderr
+    assert "refusing to start" in proc.stderr and needle in proc.stderr, proc.stderr
+    assert "panicked" not in proc.stderr
+
+
+def test_bad_settings_are_refused(companion_bin, tmp_path):
+    cfg = tmp_path / "companion.toml"
+    cfg.write_text('mavlink = "serial:/dev/ttyAMA0"\n')
+    proc = subprocess.run([str(companion_bin), "--config", str(cfg)], capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2 and "baud" in proc.stderr, proc.stderr
