@@ -365,3 +365,40 @@ def test_bad_settings_are_refused(companion_bin, tmp_path):
     cfg.write_text('mavlink = "serial:/dev/ttyAMA0"\n')
     proc = subprocess.run([str(companion_bin), "--config", str(cfg)], capture_output=True, text=True, timeout=30)
     assert proc.returncode == 2 and "baud" in proc.stderr, proc.stderr
+
+
+def test_recorded_flight_replays_to_the_same_decisions(companion_bin, models, tmp_path):
+    """--record-depth keeps the input; --replay plays it back (here 4x faster): same frames, same
+    decisions, same Q-values."""
+
+    def fly(extra, send_frames: bool, name: str):
+        ap_port, depth_port = free_port(), free_port(socket.SOCK_DGRAM)
+        autopilot = FakeAutopilot(ap_port)
+        autopilot.ready()
+        log = tmp_path / f"{name}.csv"
+        args = ["--mavlink", f"tcpout:127.0.0.1:{ap_port}", "--model", str(models / "good.onnx"),
+                "--decision-log", str(log), *extra]
+        if send_frames:
+            args += ["--depth-listen", f"127.0.0.1:{depth_port}"]
+        proc = start_companion(companion_bin, *args, log=tmp_path / f"{name}.log")
+        try:
+            assert autopilot.wait_for("HEARTBEAT", lambda m: m.type == mavutil.mavlink.MAV_TYPE_ONBOARD_CONTROLLER, timeout=10)
+            time.sleep(1.0)  # the vehicle's heartbeat reaches the companion
+            if send_frames:
+                DepthCamera(depth_port).send(45)
+            else:
+                deadline = time.monotonic() + 10
+                while time.monotonic() < deadline and "replay finished" not in (tmp_path / f"{name}.log").read_text():
+                    time.sleep(0.1)
+            time.sleep(0.3)
+        finally:
+            stop_process(proc)
+            autopilot.close()
+        rows = [line.split(",") for line in log.read_text().splitlines()[1:]]
+        return [(r[1], r[3], r[6:16]) for r in rows]  # timestamp, action, Q-values
+
+    recording = tmp_path / "depth.dndf"
+    live = fly(["--record-depth", str(recording)], True, "live")
+    replayed = fly(["--replay", str(recording), "--replay-speed", "4"], False, "replay")
+    assert 14 <= len(live) <= 16
+    assert replayed == live

@@ -204,3 +204,43 @@ def test_collision_is_reported(sitl, vehicle):
     sitl.stop()
     rows = next(sitl.log_dir.glob("*.csv")).read_text().splitlines()
     assert any(r.endswith(",1") for r in rows[1:]), "the trajectory CSV marks the collision"
+
+
+def test_condition_yaw_turns_to_a_heading(vehicle):
+    vehicle.takeoff(1.5)
+    ack = vehicle.command(mavlink.MAV_CMD_CONDITION_YAW, 180, 30, 0, 0)
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    m = vehicle.recv("ATTITUDE", timeout=15, cond=lambda m: abs(wrap_pi(m.yaw - math.pi)) < 0.05)
+    assert m is not None, "never faced south"
+
+
+def test_global_position_target_and_guided_goto(vehicle):
+    vehicle.takeoff(1.5)
+    vehicle.command(mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_HOME_POSITION)
+    home = vehicle.recv("HOME_POSITION")
+    lon_scale = METRES_PER_E7 * math.cos(math.radians(home.latitude / 1e7))
+    # 1.5 m north-east of home at 2 m, by SET_POSITION_TARGET_GLOBAL_INT (position only).
+    lat = home.latitude + round(1.06 / METRES_PER_E7)
+    lon = home.longitude + round(1.06 / lon_scale)
+    vehicle.mav.set_position_target_global_int_send(
+        0, 1, 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 3576, lat, lon, 2.0, 0, 0, 0, 0, 0, 0, 0, 0
+    )
+    m = vehicle.recv(
+        "GLOBAL_POSITION_INT",
+        timeout=15,
+        cond=lambda m: abs(m.lat - lat) < 20 and abs(m.lon - lon) < 25 and abs(m.relative_alt - 2000) < 100,
+    )
+    assert m is not None, "never reached the global target"
+    # Back to 0.5 m north of home at 1.5 m by a guided-mode mission item (current = 2).
+    lat2 = home.latitude + round(0.5 / METRES_PER_E7)
+    vehicle.mav.mission_item_int_send(
+        1, 1, 0, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mavlink.MAV_CMD_NAV_WAYPOINT, 2, 0, 0, 0, 0, 0,
+        lat2, home.longitude, 1.5, mavlink.MAV_MISSION_TYPE_MISSION,
+    )
+    assert vehicle.recv("MISSION_ACK").type == mavlink.MAV_MISSION_ACCEPTED
+    m = vehicle.recv(
+        "GLOBAL_POSITION_INT",
+        timeout=15,
+        cond=lambda m: abs(m.lat - lat2) < 20 and abs(m.lon - home.longitude) < 25 and abs(m.relative_alt - 1500) < 100,
+    )
+    assert m is not None, "never reached the guided waypoint"

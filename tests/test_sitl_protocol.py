@@ -51,7 +51,8 @@ def test_arm_and_auto_disarm(vehicle):
     assert vehicle.arm() == mavlink.MAV_RESULT_ACCEPTED
     t0 = vehicle.recv("GLOBAL_POSITION_INT").time_boot_ms
     hb = vehicle.wait_armed(True)
-    assert hb is not None and hb.system_status == mavlink.MAV_STATE_ACTIVE
+    # Copter reports STANDBY while landed, armed or not; ACTIVE once flying.
+    assert hb is not None and hb.system_status == mavlink.MAV_STATE_STANDBY
     assert vehicle.conn.motors_armed()
     # Never took off: ArduCopter disarms after DISARM_DELAY (10 s).
     hb = vehicle.wait_armed(False, timeout=15)
@@ -222,7 +223,6 @@ def test_several_clients_at_once(sitl_bin, tmp_path):
     try:
         a = Vehicle(f"tcp:127.0.0.1:{proc.tcp_port}")
         b = Vehicle(f"tcp:127.0.0.1:{proc.tcp_port}")
-        c = Vehicle(f"udpout:127.0.0.1:{udp_port}") if False else None
         u = mavutil.mavlink_connection(f"udpout:127.0.0.1:{udp_port}", source_system=254)
         u.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         assert u.wait_heartbeat(timeout=10) is not None
@@ -234,7 +234,6 @@ def test_several_clients_at_once(sitl_bin, tmp_path):
         ack = u.recv_match(type="COMMAND_ACK", blocking=True, timeout=10)
         assert ack is not None and ack.target_system == 254
         assert b.recv("COMMAND_ACK", timeout=1) is None
-        assert c is None
         for v in (a, b):
             v.close()
     finally:
@@ -300,3 +299,35 @@ def test_mavftp_is_refused_quickly(vehicle):
     p = bytes(m.payload)
     seq, session, opcode, size, req_opcode = struct.unpack_from("<HBBBB", p, 0)
     assert (seq, opcode, size, req_opcode) == (8, 129, 1, 4)
+
+
+def test_serial_link(sitl_bin, tmp_path):
+    """A serial link (a socat pseudo-terminal pair stands in for the UART) carries MAVLink both ways."""
+    import shutil
+    import subprocess
+
+    import pytest
+
+    if shutil.which("socat") is None:
+        pytest.skip("socat is not installed (scripts/bootstrap.sh installs it)")
+    a, b = tmp_path / "ttyA", tmp_path / "ttyB"
+    socat = subprocess.Popen(
+        ["socat", f"pty,raw,echo=0,link={a}", f"pty,raw,echo=0,link={b}"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.time() + 5
+        while not (a.exists() and b.exists()) and time.time() < deadline:
+            time.sleep(0.05)
+        proc = SitlProcess.start(sitl_bin, tmp_path, extra_links=[f"serial:{a}:921600"])
+        try:
+            v = Vehicle(f"{b}")
+            assert v.heartbeat.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+            assert v.command(31337).result == mavlink.MAV_RESULT_UNSUPPORTED
+            v.close()
+        finally:
+            proc.stop()
+    finally:
+        socat.terminate()
+        socat.wait(5)

@@ -206,6 +206,10 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
             next_status = now + settings.status_interval.unwrap_or(Duration::MAX / 4);
         }
 
+        if !source.is_live() && supervisor.command() == Command::Silent {
+            std::thread::sleep(POLL);
+            continue;
+        }
         let event = match source.next_frame(POLL) {
             Ok(e) => e,
             Err(e) => {

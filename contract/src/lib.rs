@@ -8,6 +8,8 @@
 //! - [`observation`]: depth normalisation, resizing and frame stacking, and the network's input shape.
 //! - [`wire`]: the depth-frame wire format the SITL (or a camera driver) sends to the companion.
 //! - [`frames`]: conversions between the simulator's ENU/FLU frames and MAVLink's NED/FRD.
+//! - [`link`]: MAVLink connection strings (`tcpin:`, `udpout:`, `serial:DEV:BAUD`…) shared by the
+//!   SITL and the companion.
 #![warn(missing_docs)]
 
 pub mod action;

@@ -216,8 +216,18 @@ impl Simulator {
     pub fn depth_frame(&mut self) -> &DepthImage {
         let p = self.vehicle.state().position;
         let yaw = self.vehicle.heading();
+        let latency = self.config.noise.depth_latency_frames;
+        if self.depth_frames.len() < latency + 1 {
+            // Latency raised at run time (a SITL parameter): grow the ring once, keeping its order.
+            // The new blank slots go just after the newest frame, so they count as the oldest and
+            // are never delivered: only frames really taken are.
+            let blank = self.camera.blank_image();
+            let old_len = self.depth_frames.len();
+            let at = if self.depth_rendered == 0 { 0 } else { self.depth_slot + 1 };
+            self.depth_frames.splice(at..at, std::iter::repeat_n(blank, latency + 1 - old_len));
+            self.depth_rendered = self.depth_rendered.min(old_len);
+        }
         let slots = self.depth_frames.len();
-        let latency = self.config.noise.depth_latency_frames.min(slots - 1);
         self.depth_slot = if self.depth_rendered == 0 { 0 } else { (self.depth_slot + 1) % slots };
         let frame = &mut self.depth_frames[self.depth_slot];
         self.camera.render_level(&self.world, [p.x, p.y, p.z], yaw, frame);

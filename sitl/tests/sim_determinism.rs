@@ -33,7 +33,7 @@ fn fly(sim: &mut Simulator, seed: u64) -> Vec<u32> {
         let a = ACTIONS[rng.random_range(0..ACTIONS.len())];
         sim.set_setpoint(Setpoint::body(a.forward_mps, a.yaw_rate_rps, 1.5));
         sim.step(0.2);
-        let s = sim.state().clone();
+        let s = *sim.state();
         trace.extend(s.position.iter().chain(s.velocity.iter()).map(|v| v.to_bits()));
         trace.extend(s.attitude.coords.iter().map(|v| v.to_bits()));
         trace.extend(sim.depth_frame().data.iter().map(|v| v.to_bits()));

@@ -28,6 +28,10 @@ pub struct RunState {
     pub updates: usize,
     /// Wall time spent in the run so far, over every resume, s.
     pub wall_s: f64,
+    /// Best periodic-evaluation score on the first eval map (the training map), kept in
+    /// `checkpoint_best/`: success rate plus mean steps / 10⁶ to break ties.
+    #[serde(default)]
+    pub best_score: Option<f32>,
 }
 
 /// Why a checkpoint cannot be written or read.
@@ -93,7 +97,8 @@ pub fn save(
     let p = tmp.join("optimizer.bpk");
     optimizer.save(&p).map_err(record(&p))?;
     let p = tmp.join("state.json");
-    std::fs::write(&p, serde_json::to_string_pretty(state).expect("state serialises")).map_err(io(&p))?;
+    std::fs::write(&p, serde_json::to_string_pretty(state).expect("state serialises"))
+        .map_err(io(&p))?;
     if dir.exists() {
         std::fs::remove_dir_all(dir).map_err(io(dir))?;
     }
@@ -105,18 +110,27 @@ pub fn load_meta(dir: &Path) -> Result<(Config, RunState), CheckpointError> {
     if !dir.is_dir() {
         return Err(CheckpointError::Io {
             path: dir.into(),
-            source: std::io::Error::new(std::io::ErrorKind::NotFound, "no checkpoint directory here"),
+            source: std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "no checkpoint directory here",
+            ),
         });
     }
     let config = Config::from_toml_file(&dir.join("config.toml"))?;
     let p = dir.join("state.json");
     let text = std::fs::read_to_string(&p).map_err(io(&p))?;
-    let state = serde_json::from_str(&text).map_err(|e| CheckpointError::State { path: p.clone(), message: e.to_string() })?;
+    let state = serde_json::from_str(&text)
+        .map_err(|e| CheckpointError::State { path: p.clone(), message: e.to_string() })?;
     Ok((config, state))
 }
 
 /// Loads one of the checkpoint's networks (`"online"` or `"target"`) onto `device`.
-pub fn load_net(dir: &Path, which: &str, config: &Config, device: &Device) -> Result<QNet, CheckpointError> {
+pub fn load_net(
+    dir: &Path,
+    which: &str,
+    config: &Config,
+    device: &Device,
+) -> Result<QNet, CheckpointError> {
     let p = dir.join(format!("{which}.bpk"));
     if !p.is_file() {
         return Err(CheckpointError::Io {
@@ -129,7 +143,10 @@ pub fn load_net(dir: &Path, which: &str, config: &Config, device: &Device) -> Re
 }
 
 /// Restores the optimizer state into `optimizer`.
-pub fn load_optimizer(dir: &Path, optimizer: ModuleOptimizer) -> Result<ModuleOptimizer, CheckpointError> {
+pub fn load_optimizer(
+    dir: &Path,
+    optimizer: ModuleOptimizer,
+) -> Result<ModuleOptimizer, CheckpointError> {
     let p = dir.join("optimizer.bpk");
     optimizer.load(&p).map_err(record(&p))
 }

@@ -168,13 +168,18 @@ impl Config {
     /// `self` (defaults and command-line flags) with the keys of the TOML file at `path` laid over
     /// it, except those whose flag `matches` shows was given on the command line.
     pub fn with_file(&self, path: &Path, matches: &clap::ArgMatches) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io { path: path.into(), source })?;
-        let parse_err = |e: &dyn std::fmt::Display| ConfigError::Parse { path: path.into(), message: e.to_string() };
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ConfigError::Io { path: path.into(), source })?;
+        let parse_err = |e: &dyn std::fmt::Display| ConfigError::Parse {
+            path: path.into(),
+            message: e.to_string(),
+        };
         let file: toml::Table = text.parse().map_err(|e| parse_err(&e))?;
         let mut merged = toml::Table::try_from(self).map_err(|e| parse_err(&e))?;
         let known: Vec<String> = matches.ids().map(|id| id.as_str().to_owned()).collect();
         for (key, value) in file {
-            let from_cli = known.contains(&key) && matches.value_source(&key) == Some(ValueSource::CommandLine);
+            let from_cli = known.contains(&key)
+                && matches.value_source(&key) == Some(ValueSource::CommandLine);
             if !from_cli {
                 merged.insert(key, value);
             }
@@ -186,9 +191,10 @@ impl Config {
 
     /// Reads a config written by [`Config::to_toml`] (a checkpoint's).
     pub fn from_toml_file(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io { path: path.into(), source })?;
-        let config: Config =
-            toml::from_str(&text).map_err(|e| ConfigError::Parse { path: path.into(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ConfigError::Io { path: path.into(), source })?;
+        let config: Config = toml::from_str(&text)
+            .map_err(|e| ConfigError::Parse { path: path.into(), message: e.to_string() })?;
         config.validate()?;
         Ok(config)
     }
@@ -204,7 +210,11 @@ impl Config {
         if self.conv_channels.len() != 3 || self.conv_channels.contains(&0) {
             return bad("conv_channels must be three positive numbers");
         }
-        if self.num_envs == 0 || self.batch_size == 0 || self.hidden == 0 || self.train_frequency == 0 {
+        if self.num_envs == 0
+            || self.batch_size == 0
+            || self.hidden == 0
+            || self.train_frequency == 0
+        {
             return bad("num_envs, batch_size, hidden and train_frequency must be positive");
         }
         if self.buffer_size < self.batch_size {
@@ -213,7 +223,11 @@ impl Config {
         if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.random_spawn_prob) {
             return bad("gamma and random_spawn_prob must lie in [0, 1]");
         }
-        if !(self.learning_rate > 0.0) || self.max_steps == 0 || self.target_network_frequency == 0 {
+        if self.learning_rate.is_nan()
+            || self.learning_rate <= 0.0
+            || self.max_steps == 0
+            || self.target_network_frequency == 0
+        {
             return bad("learning_rate, max_steps and target_network_frequency must be positive");
         }
         Ok(())
@@ -253,7 +267,13 @@ mod tests {
 
     #[test]
     fn epsilon_falls_linearly_then_stays() {
-        let c = Config { total_steps: 1000, exploration_fraction: 0.5, start_e: 1.0, end_e: 0.1, ..Config::default() };
+        let c = Config {
+            total_steps: 1000,
+            exploration_fraction: 0.5,
+            start_e: 1.0,
+            end_e: 0.1,
+            ..Config::default()
+        };
         assert_eq!(c.epsilon(0), 1.0);
         assert!((c.epsilon(250) - 0.55).abs() < 1e-6);
         assert!((c.epsilon(500) - 0.1).abs() < 1e-6);

@@ -14,7 +14,9 @@ use std::time::Instant;
 
 use burn::module::Module;
 use burn::nn::loss::{HuberLossConfig, Reduction};
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, grad_clipping::GradientClippingConfig};
+use burn::optim::{
+    AdamConfig, GradientsParams, ModuleOptimizer, grad_clipping::GradientClippingConfig,
+};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use depthnav_contract::NUM_ACTIONS;
 use depthnav_contract::action::argmax;
@@ -99,7 +101,14 @@ fn open_log(dir: &Path, name: &str, header: &str) -> Result<File, TrainError> {
 }
 
 /// Greedy actions for `n` observations under `net` (no gradient).
-fn greedy_actions(net: &QNet, obs: &[f32], n: usize, shape: &NetShape, device: &Device, out: &mut [usize]) {
+fn greedy_actions(
+    net: &QNet,
+    obs: &[f32],
+    n: usize,
+    shape: &NetShape,
+    device: &Device,
+    out: &mut [usize],
+) {
     let q = net.forward(observations_tensor(obs, n, shape, device));
     let q = q.into_data().try_to_vec::<f32>().expect("f32 Q-values");
     for (a, row) in out.iter_mut().zip(q.chunks(NUM_ACTIONS)) {
@@ -197,8 +206,16 @@ pub fn train<E: Env>(
     let mut replay = ReplayBuffer::new(config.buffer_size, obs_len);
     let mut batch = Batch::new(config.batch_size, obs_len);
     let mut logs = Logs {
-        episodes: open_log(run_dir, "episodes.csv", "global_step,episode,return,length,success,distance_m,fast_share,epsilon")?,
-        updates: open_log(run_dir, "updates.csv", "global_step,update,loss,mean_q,updates_per_s,env_steps_per_s")?,
+        episodes: open_log(
+            run_dir,
+            "episodes.csv",
+            "global_step,episode,return,length,success,distance_m,fast_share,epsilon",
+        )?,
+        updates: open_log(
+            run_dir,
+            "updates.csv",
+            "global_step,update,loss,mean_q,updates_per_s,env_steps_per_s",
+        )?,
         eval: open_log(run_dir, "eval.csv", "global_step,map,success_rate,mean_steps,mean_return")?,
     };
 
@@ -213,13 +230,18 @@ pub fn train<E: Env>(
     let started = Instant::now();
     let wall_before = state.wall_s;
     let mut last_checkpoint = Instant::now();
+    let mut last_line = Instant::now();
     let mut recent: Vec<(f32, bool)> = Vec::new(); // (return, success) of the last 20 episodes
     let mut last_eval = Vec::new();
     let (mut last_loss, mut last_q) = (f32::NAN, f32::NAN);
     let mut rate_clock = (Instant::now(), state.global_step, state.updates);
     let (mut updates_per_s, mut steps_per_s) = (0.0f32, 0.0f32);
 
-    let bar = if show_progress { ProgressBar::new(config.total_steps as u64) } else { ProgressBar::hidden() };
+    let bar = if show_progress {
+        ProgressBar::new(config.total_steps as u64)
+    } else {
+        ProgressBar::hidden()
+    };
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} eta {eta} {msg}")
             .expect("valid template")
@@ -245,7 +267,13 @@ pub fn train<E: Env>(
             let range = i * obs_len..(i + 1) * obs_len;
             let out = env.step(actions[i], &mut next_obs[range.clone()]);
             // A truncated transition keeps its real next observation: it bootstraps.
-            replay.push(&obs[range.clone()], actions[i], out.reward, &next_obs[range.clone()], out.terminated);
+            replay.push(
+                &obs[range.clone()],
+                actions[i],
+                out.reward,
+                &next_obs[range.clone()],
+                out.terminated,
+            );
             if out.terminated || out.truncated {
                 let s = env.stats();
                 let success = s.success(config.max_steps);
@@ -254,7 +282,14 @@ pub fn train<E: Env>(
                 writeln!(
                     logs.episodes,
                     "{},{},{:.3},{},{},{:.2},{:.3},{:.4}",
-                    state.global_step, state.episodes, s.return_, s.steps, success as u8, s.distance_m, fast, epsilon
+                    state.global_step,
+                    state.episodes,
+                    s.return_,
+                    s.steps,
+                    success as u8,
+                    s.distance_m,
+                    fast,
+                    epsilon
                 )
                 .map_err(io(run_dir))?;
                 recent.push((s.return_, success));
@@ -271,12 +306,22 @@ pub fn train<E: Env>(
 
         // ALGO LOGIC: training
         if state.global_step > learning_restarts_at && replay.len() >= config.batch_size {
-            let due = state.global_step / config.train_frequency - step_before / config.train_frequency;
+            let due =
+                state.global_step / config.train_frequency - step_before / config.train_frequency;
             for _ in 0..due {
                 replay.sample(&mut rng, &mut batch);
                 let (loss, mean_q);
-                (online, loss, mean_q) =
-                    update(online, &target, &mut optimizer, &batch, config, &huber, &shape, &device, &ad_device);
+                (online, loss, mean_q) = update(
+                    online,
+                    &target,
+                    &mut optimizer,
+                    &batch,
+                    config,
+                    &huber,
+                    &shape,
+                    &device,
+                    &ad_device,
+                );
                 state.updates += 1;
                 (last_loss, last_q) = (loss, mean_q);
                 if state.updates % 100 == 0 {
@@ -289,7 +334,9 @@ pub fn train<E: Env>(
                 }
             }
             // Hard target update, once per `target_network_frequency` steps.
-            if state.global_step / config.target_network_frequency != step_before / config.target_network_frequency {
+            if state.global_step / config.target_network_frequency
+                != step_before / config.target_network_frequency
+            {
                 target = online.valid();
             }
         }
@@ -316,6 +363,15 @@ pub fn train<E: Env>(
                 )
                 .map_err(io(run_dir))?;
             }
+            // Keep the best policy on the first eval map: greedy Q-learning policies swing.
+            // Chosen on the training map only, so the unseen maps stay unseen.
+            let score = last_eval[0].success_rate + last_eval[0].mean_steps * 1e-6;
+            if state.best_score.is_none_or(|best| score > best) {
+                state.best_score = Some(score);
+                state.wall_s = wall_before + started.elapsed().as_secs_f64();
+                let best = run_dir.join("checkpoint_best");
+                checkpoint::save(&best, config, &online.valid(), &target, &optimizer, &state)?;
+            }
         }
 
         // Live figures, about once a second.
@@ -328,19 +384,35 @@ pub fn train<E: Env>(
             let n = recent.len().max(1) as f32;
             let mean_ret = recent.iter().map(|r| r.0).sum::<f32>() / n;
             let succ = recent.iter().filter(|r| r.1).count() as f32 / n;
-            let eval: String = last_eval.iter().map(|p| format!(" eval{}={:.0}%", p.map, 100.0 * p.success_rate)).collect();
-            bar.set_message(format!(
+            let eval: String = last_eval
+                .iter()
+                .map(|p| format!(" eval{}={:.0}%", p.map, 100.0 * p.success_rate))
+                .collect();
+            let figures = format!(
                 "ep {} ret {mean_ret:.1} succ {:.0}% eps {epsilon:.2} loss {last_loss:.3} q {last_q:.1} upd/s {updates_per_s:.1} sps {steps_per_s:.0}{eval}",
                 state.episodes,
                 100.0 * succ
-            ));
+            );
+            // A log file gets no progress bar: a plain line every 30 s instead.
+            if show_progress && bar.is_hidden() && last_line.elapsed().as_secs() >= 30 {
+                println!("step {}/{} {figures}", state.global_step, config.total_steps);
+                last_line = Instant::now();
+            }
+            bar.set_message(figures);
             bar.set_position(state.global_step as u64);
         }
 
         // Checkpoint on a wall-clock period.
         if last_checkpoint.elapsed().as_secs() >= config.checkpoint_every_s {
             state.wall_s = wall_before + started.elapsed().as_secs_f64();
-            checkpoint::save(&run_dir.join("checkpoint"), config, &online.valid(), &target, &optimizer, &state)?;
+            checkpoint::save(
+                &run_dir.join("checkpoint"),
+                config,
+                &online.valid(),
+                &target,
+                &optimizer,
+                &state,
+            )?;
             for f in [&mut logs.episodes, &mut logs.updates, &mut logs.eval] {
                 f.flush().map_err(io(run_dir))?;
             }
@@ -349,7 +421,14 @@ pub fn train<E: Env>(
     }
     bar.finish();
     state.wall_s = wall_before + started.elapsed().as_secs_f64();
-    checkpoint::save(&run_dir.join("checkpoint"), config, &online.valid(), &target, &optimizer, &state)?;
+    checkpoint::save(
+        &run_dir.join("checkpoint"),
+        config,
+        &online.valid(),
+        &target,
+        &optimizer,
+        &state,
+    )?;
     Ok(Summary {
         run_dir: run_dir.to_path_buf(),
         global_step: state.global_step,
@@ -385,7 +464,8 @@ pub fn update(
         .collect();
 
     let obs = observations_tensor(&batch.obs, b, shape, ad_device);
-    let actions = Tensor::<2, Int>::from_data(TensorData::new(batch.actions.clone(), [b, 1]), ad_device);
+    let actions =
+        Tensor::<2, Int>::from_data(TensorData::new(batch.actions.clone(), [b, 1]), ad_device);
     let q_sa = online.forward(obs).gather(1, actions);
     let y = Tensor::<2>::from_data(TensorData::new(y, [b, 1]), ad_device);
     let loss = huber.forward(q_sa.clone(), y, Reduction::Mean);

@@ -9,7 +9,9 @@
 
 use std::sync::Arc;
 
-use depthnav_contract::{ACTIONS, Action, FrameStack, NUM_ACTIONS, ObservationSpec, POLICY_PERIOD_S};
+use depthnav_contract::{
+    ACTIONS, Action, FrameStack, NUM_ACTIONS, ObservationSpec, POLICY_PERIOD_S,
+};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -134,11 +136,21 @@ pub struct NavEnv {
 
 impl NavEnv {
     /// An environment on `world` with the default simulator and the shared observation pipeline.
-    pub fn new(world: Arc<World>, task: TaskConfig, spec: ObservationSpec, seed: u64) -> Result<Self, EnvError> {
+    pub fn new(
+        world: Arc<World>,
+        task: TaskConfig,
+        spec: ObservationSpec,
+        seed: u64,
+    ) -> Result<Self, EnvError> {
         let config = SimConfig::default();
         let (cam_w, cam_h) = (config.camera.width, config.camera.height);
         if cam_w < spec.width || cam_h < spec.height {
-            return Err(EnvError::CameraTooSmall { cam_w, cam_h, obs_w: spec.width, obs_h: spec.height });
+            return Err(EnvError::CameraTooSmall {
+                cam_w,
+                cam_h,
+                obs_w: spec.width,
+                obs_h: spec.height,
+            });
         }
         let altitude_m = world.map().spawn.altitude;
         let sim = Simulator::new(world.clone(), config, seed);
@@ -170,7 +182,13 @@ impl NavEnv {
     }
 
     /// Starts an episode at `position_xy` with heading `yaw_rad` (ENU, CCW from east).
-    pub fn reset_at(&mut self, position_xy: [f32; 2], yaw_rad: f32, sim_seed: u64, obs: &mut [f32]) {
+    pub fn reset_at(
+        &mut self,
+        position_xy: [f32; 2],
+        yaw_rad: f32,
+        sim_seed: u64,
+        obs: &mut [f32],
+    ) {
         self.sim.reset_hovering(position_xy, self.altitude_m, yaw_rad, sim_seed);
         self.stats = EpisodeStats::default();
         self.last_xy = position_xy;
@@ -219,7 +237,9 @@ impl Env for NavEnv {
     }
 
     fn reset(&mut self, rng: &mut ChaCha8Rng, obs: &mut [f32]) {
-        let position = if self.task.random_spawn_prob > 0.0 && rng.random::<f32>() < self.task.random_spawn_prob {
+        let position = if self.task.random_spawn_prob > 0.0
+            && rng.random::<f32>() < self.task.random_spawn_prob
+        {
             self.random_free_point(rng)
         } else {
             self.world.map().spawn.position
@@ -253,7 +273,11 @@ impl Env for NavEnv {
         if let Some(c) = collision {
             self.stats.collision = Some(c.obstacle);
         }
-        StepOutcome { reward: r, terminated: collided, truncated: !collided && self.stats.steps >= self.task.max_steps }
+        StepOutcome {
+            reward: r,
+            terminated: collided,
+            truncated: !collided && self.stats.steps >= self.task.max_steps,
+        }
     }
 
     fn stats(&self) -> &EpisodeStats {
@@ -273,7 +297,10 @@ mod tests {
         assert!((reward(&task, &straight, 3.0, false) - 0.8).abs() < 1e-6);
         assert!((reward(&task, &fast_left, 3.0, false) - 0.3).abs() < 1e-6);
         assert!((reward(&task, &fast_left, 1.0, false) + 0.3).abs() < 1e-6);
-        assert!((reward(&task, &straight, 1.5, false) - 0.8).abs() < 1e-6, "1.5 m is the high-speed zone");
+        assert!(
+            (reward(&task, &straight, 1.5, false) - 0.8).abs() < 1e-6,
+            "1.5 m is the high-speed zone"
+        );
         assert_eq!(reward(&task, &straight, 3.0, true), -10.0);
     }
 }

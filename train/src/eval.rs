@@ -141,15 +141,28 @@ pub fn evaluate_map(
 pub fn table(results: &[MapResult]) -> String {
     let mut rows: Vec<(String, Vec<String>)> = vec![
         ("Environment".into(), results.iter().map(|r| r.name.clone()).collect()),
-        ("Complete/Total".into(), results.iter().map(|r| format!("{}/{}", r.complete, r.total)).collect()),
-        ("Average steps".into(), results.iter().map(|r| format!("{:.0}", r.average_steps)).collect()),
-        ("Mean distance (m)".into(), results.iter().map(|r| format!("{:.1}", r.mean_distance_m)).collect()),
+        (
+            "Complete/Total".into(),
+            results.iter().map(|r| format!("{}/{}", r.complete, r.total)).collect(),
+        ),
+        (
+            "Average steps".into(),
+            results.iter().map(|r| format!("{:.0}", r.average_steps)).collect(),
+        ),
+        (
+            "Mean distance (m)".into(),
+            results.iter().map(|r| format!("{:.1}", r.mean_distance_m)).collect(),
+        ),
         ("Collisions".into(), results.iter().map(|r| r.collisions.to_string()).collect()),
-        ("Steps at 0.8 m/s".into(), results.iter().map(|r| format!("{:.0}%", 100.0 * r.fast_share)).collect()),
+        (
+            "Steps at 0.8 m/s".into(),
+            results.iter().map(|r| format!("{:.0}%", 100.0 * r.fast_share)).collect(),
+        ),
     ];
     let label_w = rows.iter().map(|r| r.0.len()).max().unwrap_or(0);
-    let col_w: Vec<usize> =
-        (0..results.len()).map(|c| rows.iter().map(|r| r.1[c].chars().count()).max().unwrap_or(0)).collect();
+    let col_w: Vec<usize> = (0..results.len())
+        .map(|c| rows.iter().map(|r| r.1[c].chars().count()).max().unwrap_or(0))
+        .collect();
     let mut out = String::new();
     for (i, (label, cells)) in rows.iter_mut().enumerate() {
         out.push_str(&format!("| {label:<label_w$} |"));
@@ -182,5 +195,6 @@ pub fn draw_trajectories(map_path: &Path, result: &MapResult, out: &Path) -> Res
             collided: t.collision.is_some(),
         })
         .collect();
-    sitl::render::render_map(world.map(), &trajectories, out).map_err(|e| EvalError::Map(e.to_string()))
+    sitl::render::render_map(world.map(), &trajectories, out)
+        .map_err(|e| EvalError::Map(e.to_string()))
 }

@@ -36,14 +36,15 @@ enum Command {
         /// TOML file of config fields; flags given on the command line win over it.
         #[arg(long = "config")]
         config_file: Option<PathBuf>,
-        /// Continue the run whose checkpoint directory this is (its config is used).
+        /// Continue the run whose checkpoint directory this is (its config is used; only
+        /// `--total-steps`, `--eval-every` and `--eval-episodes` on the command line change it).
         #[arg(long)]
         resume: Option<PathBuf>,
         /// No progress bar (logs only).
         #[arg(long)]
         quiet: bool,
         #[command(flatten)]
-        config: Config,
+        config: Box<Config>,
     },
     /// Write a checkpoint's online network as ONNX.
     Export {
@@ -80,6 +81,11 @@ enum Command {
         #[arg(long, default_value = "eval")]
         out: PathBuf,
     },
+    /// Draw a run's `curves.png` from its CSV logs (also done at the end of `run`).
+    Curves {
+        /// The run directory (`runs/NAME`).
+        run_dir: PathBuf,
+    },
     /// Measure env steps/s, forward passes and gradient updates/s.
     Bench {
         /// Map to step.
@@ -106,13 +112,23 @@ fn main() -> ExitCode {
     let run_matches = matches.subcommand_matches("run");
     let result = match cli.command {
         Command::Run { config_file, resume, quiet, config } => {
-            run(config, config_file, resume, quiet, run_matches.expect("run subcommand"))
+            run(*config, config_file, resume, quiet, run_matches.expect("run subcommand"))
         }
-        Command::Export { checkpoint, random_init, output, golden } => export(checkpoint, random_init, &output, golden),
+        Command::Export { checkpoint, random_init, output, golden } => {
+            export(checkpoint, random_init, &output, golden)
+        }
         Command::Eval { model, maps, trials, seed, max_steps, out } => {
             evaluate(&model, &maps, trials, seed, max_steps, &out)
         }
-        Command::Bench { map, env_steps, updates, config_file } => bench(&map, env_steps, updates, config_file),
+        Command::Curves { run_dir } => {
+            let out = run_dir.join("curves.png");
+            plot::draw_curves(&run_dir, &out)
+                .map(|()| println!("wrote {}", out.display()))
+                .map_err(Into::into)
+        }
+        Command::Bench { map, env_steps, updates, config_file } => {
+            bench(&map, env_steps, updates, config_file)
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -153,9 +169,27 @@ fn run(
 ) -> Result<(), AnyError> {
     let (config, run_dir) = match &resume {
         Some(dir) => {
-            let (config, state) = checkpoint::load_meta(dir)?;
+            let (mut saved, state) = checkpoint::load_meta(dir)?;
+            // A resumed run may go on longer and evaluate differently; it learns as before.
+            let given =
+                |id: &str| matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine);
+            if given("total_steps") {
+                saved.total_steps = config.total_steps;
+            }
+            if given("eval_every") {
+                saved.eval_every = config.eval_every;
+            }
+            if given("eval_episodes") {
+                saved.eval_episodes = config.eval_episodes;
+            }
+            let config = saved;
             let run_dir = dir.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
-            println!("resuming {} at step {} ({} episodes)", run_dir.display(), state.global_step, state.episodes);
+            println!(
+                "resuming {} at step {} ({} episodes)",
+                run_dir.display(),
+                state.global_step,
+                state.episodes
+            );
             (config, run_dir)
         }
         None => {
@@ -166,13 +200,18 @@ fn run(
                     config
                 }
             };
-            let stamp = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+            let stamp =
+                SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
             let name = format!("{}__{}__{}", config.exp_name, config.seed, stamp);
             (config.clone(), config.runs_dir.join(name))
         }
     };
     // Hyperparameters first, as CleanRL logs them.
-    println!("run directory: {}\n--- config ---\n{}--------------", run_dir.display(), config.to_toml());
+    println!(
+        "run directory: {}\n--- config ---\n{}--------------",
+        run_dir.display(),
+        config.to_toml()
+    );
     let shape = config.net_shape();
     println!("network: {:?}, {} MACs per observation", shape, shape.macs());
     let (envs, eval_envs) = make_envs(&config)?;
@@ -201,12 +240,22 @@ fn run(
     Ok(())
 }
 
-fn export(checkpoint: Option<PathBuf>, random_init: Option<u64>, output: &Path, golden: Option<PathBuf>) -> Result<(), AnyError> {
+fn export(
+    checkpoint: Option<PathBuf>,
+    random_init: Option<u64>,
+    output: &Path,
+    golden: Option<PathBuf>,
+) -> Result<(), AnyError> {
     let device = burn::tensor::Device::flex();
     let (config, net) = match (checkpoint, random_init) {
         (Some(dir), _) => {
             let (config, state) = checkpoint::load_meta(&dir)?;
-            println!("checkpoint {} at step {} ({} updates)", dir.display(), state.global_step, state.updates);
+            println!(
+                "checkpoint {} at step {} ({} updates)",
+                dir.display(),
+                state.global_step,
+                state.updates
+            );
             let net = checkpoint::load_net(&dir, "online", &config, &device)?;
             (config, net)
         }
@@ -218,8 +267,15 @@ fn export(checkpoint: Option<PathBuf>, random_init: Option<u64>, output: &Path, 
         (None, None) => return Err("give a CHECKPOINT directory or --random-init SEED".into()),
     };
     let shape = config.net_shape();
-    onnx::export(&net.weights(&shape), output).map_err(|e| format!("writing {}: {e}", output.display()))?;
-    println!("wrote {} (input depth [N,{},{},{}], output q [N,{NUM_ACTIONS}])", output.display(), shape.in_channels, shape.height, shape.width);
+    onnx::export(&net.weights(&shape), output)
+        .map_err(|e| format!("writing {}: {e}", output.display()))?;
+    println!(
+        "wrote {} (input depth [N,{},{},{}], output q [N,{NUM_ACTIONS}])",
+        output.display(),
+        shape.in_channels,
+        shape.height,
+        shape.width
+    );
     if let Some(golden) = golden {
         let n = 4;
         let mut rng = ChaCha8Rng::seed_from_u64(0x601d);
@@ -232,22 +288,38 @@ fn export(checkpoint: Option<PathBuf>, random_init: Option<u64>, output: &Path, 
             "q_shape": [n, NUM_ACTIONS],
             "q": q,
         });
-        std::fs::write(&golden, json.to_string()).map_err(|e| format!("writing {}: {e}", golden.display()))?;
+        std::fs::write(&golden, json.to_string())
+            .map_err(|e| format!("writing {}: {e}", golden.display()))?;
         println!("wrote {}", golden.display());
     }
     Ok(())
 }
 
-fn evaluate(model: &Path, maps: &[PathBuf], trials: usize, seed: u64, max_steps: usize, out: &Path) -> Result<(), AnyError> {
+fn evaluate(
+    model: &Path,
+    maps: &[PathBuf],
+    trials: usize,
+    seed: u64,
+    max_steps: usize,
+    out: &Path,
+) -> Result<(), AnyError> {
     let policy = onnx::Policy::load(model, ObservationSpec::DEFAULT)?;
     std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
     let started = Instant::now();
     let mut results = Vec::new();
     for map in maps {
         let r = eval::evaluate_map(&policy, map, trials, max_steps, seed)?;
-        let png = out.join(format!("{}.png", map.file_stem().and_then(|s| s.to_str()).unwrap_or("map")));
+        let png =
+            out.join(format!("{}.png", map.file_stem().and_then(|s| s.to_str()).unwrap_or("map")));
         eval::draw_trajectories(map, &r, &png)?;
-        println!("{}: {}/{} complete, {:.0} average steps -> {}", r.name, r.complete, r.total, r.average_steps, png.display());
+        println!(
+            "{}: {}/{} complete, {:.0} average steps -> {}",
+            r.name,
+            r.complete,
+            r.total,
+            r.average_steps,
+            png.display()
+        );
         results.push(r);
     }
     let table = eval::table(&results);
@@ -267,7 +339,12 @@ fn evaluate(model: &Path, maps: &[PathBuf], trials: usize, seed: u64, max_steps:
     Ok(())
 }
 
-fn bench(map: &Path, env_steps: usize, updates: usize, config_file: Option<PathBuf>) -> Result<(), AnyError> {
+fn bench(
+    map: &Path,
+    env_steps: usize,
+    updates: usize,
+    config_file: Option<PathBuf>,
+) -> Result<(), AnyError> {
     let config = match config_file {
         Some(f) => Config::from_toml_file(&f)?,
         None => Config::default(),
@@ -281,8 +358,9 @@ fn bench(map: &Path, env_steps: usize, updates: usize, config_file: Option<PathB
     // Env steps, random actions, one world and `num_envs` worlds stepped in turn.
     let mut results = Vec::new();
     for worlds in [1, config.num_envs] {
-        let mut envs: Vec<NavEnv> =
-            (0..worlds).map(|i| NavEnv::new(world.clone(), config.task(), spec, i as u64)).collect::<Result<_, _>>()?;
+        let mut envs: Vec<NavEnv> = (0..worlds)
+            .map(|i| NavEnv::new(world.clone(), config.task(), spec, i as u64))
+            .collect::<Result<_, _>>()?;
         let mut obs = vec![0.0; spec.observation_len()];
         for env in &mut envs {
             env.reset(&mut rng, &mut obs);
@@ -296,7 +374,10 @@ fn bench(map: &Path, env_steps: usize, updates: usize, config_file: Option<PathB
             }
         }
         let sps = env_steps as f64 / t.elapsed().as_secs_f64();
-        println!("env steps/s, {worlds} world(s): {sps:.0} ({:.0} µs a step, resets included)", 1e6 / sps);
+        println!(
+            "env steps/s, {worlds} world(s): {sps:.0} ({:.0} µs a step, resets included)",
+            1e6 / sps
+        );
         results.push(sps);
     }
 
@@ -317,7 +398,9 @@ fn bench(map: &Path, env_steps: usize, updates: usize, config_file: Option<PathB
 
     // Gradient updates.
     let mut optimizer = burn::optim::AdamConfig::new()
-        .with_grad_clipping(Some(burn::optim::grad_clipping::GradientClippingConfig::Norm(config.max_grad_norm)))
+        .with_grad_clipping(Some(burn::optim::grad_clipping::GradientClippingConfig::Norm(
+            config.max_grad_norm,
+        )))
         .init();
     let huber = burn::nn::loss::HuberLossConfig::new(config.huber_delta).init();
     let mut replay = replay::ReplayBuffer::new(1000, shape.input_len());
@@ -332,16 +415,32 @@ fn bench(map: &Path, env_steps: usize, updates: usize, config_file: Option<PathB
     for i in 0..updates + 3 {
         replay.sample(&mut rng, &mut batch);
         let t = Instant::now();
-        (online, _, _) = d3qn::update(online, &target, &mut optimizer, &batch, &config, &huber, &shape, &device, &ad);
+        (online, _, _) = d3qn::update(
+            online,
+            &target,
+            &mut optimizer,
+            &batch,
+            &config,
+            &huber,
+            &shape,
+            &device,
+            &ad,
+        );
         if i >= 3 {
             timed += t.elapsed().as_secs_f64(); // the first updates warm caches up
         }
     }
     let update_s = timed / updates as f64;
-    println!("gradient update, batch {}: {:.1} ms ({:.1} updates/s)", config.batch_size, update_s * 1e3, 1.0 / update_s);
+    println!(
+        "gradient update, batch {}: {:.1} ms ({:.1} updates/s)",
+        config.batch_size,
+        update_s * 1e3,
+        1.0 / update_s
+    );
 
     let env_s = 1.0 / results[1];
-    let per_100k = 100_000.0 * (env_s + act_s / n as f64) + 100_000.0 / config.train_frequency as f64 * update_s;
+    let per_100k = 100_000.0 * (env_s + act_s / n as f64)
+        + 100_000.0 / config.train_frequency as f64 * update_s;
     println!(
         "wall per 100k env steps ({} worlds, one update per {} steps): {:.0} s = {:.1} min",
         n,

@@ -48,7 +48,13 @@ pub const CONVS: [ConvGeometry; 3] = [
 impl NetShape {
     /// A network for `spec`'s observations with the given widths.
     pub fn for_spec(spec: &ObservationSpec, conv_channels: [usize; 3], hidden: usize) -> Self {
-        Self { in_channels: spec.stack, height: spec.height, width: spec.width, conv_channels, hidden }
+        Self {
+            in_channels: spec.stack,
+            height: spec.height,
+            width: spec.width,
+            conv_channels,
+            hidden,
+        }
     }
 
     /// Height and width after each convolution.

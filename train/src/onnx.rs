@@ -27,7 +27,11 @@ pub const OUTPUT_NAME: &str = "q";
 pub const OPSET: i64 = 13;
 
 fn tensor(name: &str, dims: &[usize], data: &[f32]) -> pb::TensorProto {
-    assert_eq!(dims.iter().product::<usize>(), data.len(), "tensor {name} has the wrong number of values");
+    assert_eq!(
+        dims.iter().product::<usize>(),
+        data.len(),
+        "tensor {name} has the wrong number of values"
+    );
     pb::TensorProto {
         name: name.into(),
         dims: dims.iter().map(|&d| d as i64).collect(),
@@ -55,7 +59,12 @@ fn int(name: &str, value: i64) -> pb::AttributeProto {
     }
 }
 
-fn node(op: &str, inputs: &[&str], output: &str, attribute: Vec<pb::AttributeProto>) -> pb::NodeProto {
+fn node(
+    op: &str,
+    inputs: &[&str],
+    output: &str,
+    attribute: Vec<pb::AttributeProto>,
+) -> pb::NodeProto {
     pb::NodeProto {
         op_type: op.into(),
         name: output.into(),
@@ -135,18 +144,38 @@ pub fn onnx_bytes(weights: &NetWeights) -> Vec<u8> {
         c_in = c_out;
     }
     nodes.push(node("Flatten", &[&x], "flat", vec![int("axis", 1)]));
-    dense(&mut nodes, &mut init, "hidden", "flat", "hidden", &weights.hidden, [s.flat_features(), s.hidden]);
+    dense(
+        &mut nodes,
+        &mut init,
+        "hidden",
+        "flat",
+        "hidden",
+        &weights.hidden,
+        [s.flat_features(), s.hidden],
+    );
     nodes.push(node("Relu", &["hidden"], "hidden_relu", vec![]));
     let q_head = weights.folded_q_head();
-    dense(&mut nodes, &mut init, "q_head", "hidden_relu", OUTPUT_NAME, &q_head, [s.hidden, NUM_ACTIONS]);
+    dense(
+        &mut nodes,
+        &mut init,
+        "q_head",
+        "hidden_relu",
+        OUTPUT_NAME,
+        &q_head,
+        [s.hidden, NUM_ACTIONS],
+    );
 
     let graph = pb::GraphProto {
         name: "d3qn".into(),
         node: nodes,
         initializer: init,
-        input: vec![value_info(INPUT_NAME, &[None, Some(s.in_channels), Some(s.height), Some(s.width)])],
+        input: vec![value_info(
+            INPUT_NAME,
+            &[None, Some(s.in_channels), Some(s.height), Some(s.width)],
+        )],
         output: vec![value_info(OUTPUT_NAME, &[None, Some(NUM_ACTIONS)])],
-        doc_string: "D3QN depth policy: input normalised depth stack, output Q-values per action".into(),
+        doc_string: "D3QN depth policy: input normalised depth stack, output Q-values per action"
+            .into(),
         ..Default::default()
     };
     let meta = |k: &str, v: String| pb::StringStringEntryProto { key: k.into(), value: v };
@@ -157,8 +186,16 @@ pub fn onnx_bytes(weights: &NetWeights) -> Vec<u8> {
         producer_version: env!("CARGO_PKG_VERSION").into(),
         graph: Some(graph),
         metadata_props: vec![
-            meta("depthnav.input", format!("{INPUT_NAME} float32 [N,{},{},{}]", s.in_channels, s.height, s.width)),
-            meta("depthnav.output", format!("{OUTPUT_NAME} float32 [N,{NUM_ACTIONS}], depthnav_contract::ACTIONS order")),
+            meta(
+                "depthnav.input",
+                format!("{INPUT_NAME} float32 [N,{},{},{}]", s.in_channels, s.height, s.width),
+            ),
+            meta(
+                "depthnav.output",
+                format!(
+                    "{OUTPUT_NAME} float32 [N,{NUM_ACTIONS}], depthnav_contract::ACTIONS order"
+                ),
+            ),
         ],
         ..Default::default()
     };
@@ -224,6 +261,75 @@ pub struct Policy {
     spec: ObservationSpec,
 }
 
+/// Dimensions of a declared graph input or output: `Some(n)` fixed, `None` symbolic or unknown.
+fn declared_dims(info: &pb::ValueInfoProto) -> Option<(i32, Vec<Option<i64>>)> {
+    use pb::tensor_shape_proto::dimension::Value;
+    let Some(pb::type_proto::Value::TensorType(t)) = info.r#type.as_ref()?.value.as_ref() else {
+        return None;
+    };
+    let dims = t.shape.as_ref()?.dim.iter().map(|d| match d.value {
+        Some(Value::DimValue(n)) => Some(n),
+        _ => None,
+    });
+    Some((t.elem_type, dims.collect()))
+}
+
+fn show_dims(dims: &[Option<i64>]) -> String {
+    let d: Vec<String> = dims.iter().map(|d| d.map_or("N".into(), |n| n.to_string())).collect();
+    format!("[{}]", d.join(", "))
+}
+
+/// Checks the graph's declared input and output against the policy's before tract infers shapes,
+/// so a model for another camera or action table is named as such.
+fn check_declared_io(
+    proto: &pb::ModelProto,
+    spec: &ObservationSpec,
+    path: &Path,
+) -> Result<(), PolicyError> {
+    let Some(graph) = proto.graph.as_ref() else {
+        return Err(PolicyError::Load {
+            path: path.into(),
+            message: "the file holds no graph".into(),
+        });
+    };
+    let init: Vec<&str> = graph.initializer.iter().map(|t| t.name.as_str()).collect();
+    let inputs: Vec<&pb::ValueInfoProto> =
+        graph.input.iter().filter(|i| !init.contains(&i.name.as_str())).collect();
+    let float = pb::tensor_proto::DataType::Float as i32;
+    let expected_in = format!("F32 [N, {}, {}, {}]", spec.stack, spec.height, spec.width);
+    let want_in = [spec.stack, spec.height, spec.width].map(|d| Some(d as i64));
+    let input = inputs.first().and_then(|i| declared_dims(i));
+    let in_ok = inputs.len() == 1
+        && matches!(&input, Some((t, d)) if *t == float && d.len() == 4 && d[1..] == want_in);
+    if !in_ok {
+        let got = match &input {
+            Some((t, d)) => {
+                format!("{} input(s), the first of ONNX type {t} {}", inputs.len(), show_dims(d))
+            }
+            None => format!("{} input(s), the first without a tensor shape", inputs.len()),
+        };
+        return Err(PolicyError::Shape {
+            path: path.into(),
+            what: "input",
+            got,
+            expected: expected_in,
+        });
+    }
+    let output = graph.output.first().and_then(declared_dims);
+    let out_ok = graph.output.len() == 1
+        && matches!(&output, Some((t, d)) if *t == float && d.len() == 2 && d[1] == Some(NUM_ACTIONS as i64));
+    if !out_ok {
+        let got = output.map_or("no tensor shape".into(), |(_, d)| show_dims(&d));
+        return Err(PolicyError::Shape {
+            path: path.into(),
+            what: "output",
+            got,
+            expected: format!("F32 [N, {NUM_ACTIONS}]"),
+        });
+    }
+    Ok(())
+}
+
 fn dims_string(shape: &ShapeFact) -> String {
     format!("{shape:?}")
 }
@@ -231,19 +337,35 @@ fn dims_string(shape: &ShapeFact) -> String {
 impl Policy {
     /// Loads the model at `path` for observations of `spec`.
     pub fn load(path: &Path, spec: ObservationSpec) -> Result<Self, PolicyError> {
-        let bytes = std::fs::read(path).map_err(|source| PolicyError::Io { path: path.into(), source })?;
+        let bytes =
+            std::fs::read(path).map_err(|source| PolicyError::Io { path: path.into(), source })?;
         Self::from_bytes(&bytes, spec, path)
     }
 
     /// Loads a model from its bytes (`path` only names it in errors).
-    pub fn from_bytes(bytes: &[u8], spec: ObservationSpec, path: &Path) -> Result<Self, PolicyError> {
-        let load = |e: TractError| PolicyError::Load { path: path.into(), message: format!("{e:#}") };
+    pub fn from_bytes(
+        bytes: &[u8],
+        spec: ObservationSpec,
+        path: &Path,
+    ) -> Result<Self, PolicyError> {
+        let load =
+            |e: TractError| PolicyError::Load { path: path.into(), message: format!("{e:#}") };
+        let proto = pb::ModelProto::decode(bytes).map_err(|e| PolicyError::Load {
+            path: path.into(),
+            message: format!("not ONNX protobuf: {e}"),
+        })?;
+        check_declared_io(&proto, &spec, path)?;
         let model = onnx().model_for_read(&mut &bytes[..]).map_err(load)?;
         let typed = model.into_typed().map_err(load)?;
         let expected_in = [spec.stack, spec.height, spec.width];
         let input = typed.input_fact(0).map_err(load)?.clone();
         let in_ok = input.rank() == 4
-            && input.shape.iter().skip(1).zip(expected_in).all(|(d, e)| d.to_i64().ok() == Some(e as i64));
+            && input
+                .shape
+                .iter()
+                .skip(1)
+                .zip(expected_in)
+                .all(|(d, e)| d.to_i64().ok() == Some(e as i64));
         if !in_ok || input.datum_type != f32::datum_type() || typed.inputs.len() != 1 {
             return Err(PolicyError::Shape {
                 path: path.into(),
@@ -253,7 +375,8 @@ impl Policy {
             });
         }
         let output = typed.output_fact(0).map_err(load)?.clone();
-        let out_ok = output.rank() == 2 && output.shape[1].to_i64().ok() == Some(NUM_ACTIONS as i64);
+        let out_ok =
+            output.rank() == 2 && output.shape[1].to_i64().ok() == Some(NUM_ACTIONS as i64);
         if !out_ok || typed.outputs.len() != 1 {
             return Err(PolicyError::Shape {
                 path: path.into(),
@@ -274,14 +397,17 @@ impl Policy {
     /// Q-values `[n, 10]`, row-major, for `obs` holding `n` observations back to back.
     pub fn q_values(&self, obs: &[f32]) -> Result<Vec<f32>, PolicyError> {
         let per = self.spec.observation_len();
-        if obs.is_empty() || obs.len() % per != 0 {
+        if obs.is_empty() || !obs.len().is_multiple_of(per) {
             return Err(PolicyError::BadBatch { got: obs.len(), per });
         }
         let n = obs.len() / per;
-        let input = Tensor::from_shape(&[n, self.spec.stack, self.spec.height, self.spec.width], obs)
-            .map_err(|e| PolicyError::Run(format!("{e:#}")))?;
-        let out = self.plan.run(tvec!(input.into())).map_err(|e| PolicyError::Run(format!("{e:#}")))?;
-        let q = out[0].to_plain_array_view::<f32>().map_err(|e| PolicyError::Run(format!("{e:#}")))?;
+        let input =
+            Tensor::from_shape(&[n, self.spec.stack, self.spec.height, self.spec.width], obs)
+                .map_err(|e| PolicyError::Run(format!("{e:#}")))?;
+        let out =
+            self.plan.run(tvec!(input.into())).map_err(|e| PolicyError::Run(format!("{e:#}")))?;
+        let q =
+            out[0].to_plain_array_view::<f32>().map_err(|e| PolicyError::Run(format!("{e:#}")))?;
         Ok(q.iter().copied().collect())
     }
 }

@@ -49,7 +49,8 @@ impl Table {
         if !path.exists() {
             return Ok(Self::default());
         }
-        let text = std::fs::read_to_string(path).map_err(|source| PlotError::Io { path: path.into(), source })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| PlotError::Io { path: path.into(), source })?;
         let mut lines = text.lines();
         let header = lines.next().unwrap_or("").split(',').map(str::to_owned).collect::<Vec<_>>();
         let mut rows = Vec::new();
@@ -119,7 +120,10 @@ fn panel(
         let pts = data.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite());
         let color = *color;
         chart
-            .draw_series(LineSeries::new(pts, color.stroke_width(if label.contains("mean") { 2 } else { 1 })))
+            .draw_series(LineSeries::new(
+                pts,
+                color.stroke_width(if label.contains("mean") { 2 } else { 1 }),
+            ))
             .map_err(|e| e.to_string())?
             .label(label.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color));
@@ -139,7 +143,8 @@ pub fn draw_curves(run_dir: &Path, out: &Path) -> Result<(), PlotError> {
     let updates = Table::read(&run_dir.join("updates.csv"))?;
     let eval = Table::read(&run_dir.join("eval.csv"))?;
     let step = episodes.column("global_step");
-    let zip = |xs: &[f64], ys: &[f64]| xs.iter().copied().zip(ys.iter().copied()).collect::<Vec<_>>();
+    let zip =
+        |xs: &[f64], ys: &[f64]| xs.iter().copied().zip(ys.iter().copied()).collect::<Vec<_>>();
     let with_mean = |name: &str, label: &str| -> Vec<Series> {
         let v = episodes.column(name);
         let light = RGBColor(170, 190, 230);
@@ -158,12 +163,23 @@ pub fn draw_curves(run_dir: &Path, out: &Path) -> Result<(), PlotError> {
     let eval_step = eval.column("global_step");
     let eval_rate = eval.column("success_rate");
     let maps = eval_map.iter().fold(0, |m, &v| m.max(v as usize + 1));
+    // The run's config names the eval maps; without it they are numbered.
+    let map_names: Vec<String> =
+        crate::config::Config::from_toml_file(&run_dir.join("config.toml"))
+            .map(|c| {
+                c.eval_maps
+                    .iter()
+                    .map(|p| p.file_stem().unwrap_or_default().to_string_lossy().into_owned())
+                    .collect()
+            })
+            .unwrap_or_default();
     for m in 0..maps {
         let pts = (0..eval_map.len())
             .filter(|&i| eval_map[i] as usize == m)
             .map(|i| (eval_step[i], eval_rate[i]))
             .collect();
-        success.push((pts, colors[m % colors.len()], format!("greedy eval, map {m}")));
+        let name = map_names.get(m).cloned().unwrap_or_else(|| format!("map {m}"));
+        success.push((pts, colors[m % colors.len()], format!("greedy eval, {name}")));
     }
     let ustep = updates.column("global_step");
     let loss = updates.column("loss");

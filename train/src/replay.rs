@@ -64,7 +64,10 @@ fn decode(b: u8) -> f32 {
 impl ReplayBuffer {
     /// A buffer for `capacity` transitions of `obs_len`-float observations.
     pub fn new(capacity: usize, obs_len: usize) -> Self {
-        assert!(capacity > 0 && obs_len > 0, "replay buffer needs a capacity and an observation size");
+        assert!(
+            capacity > 0 && obs_len > 0,
+            "replay buffer needs a capacity and an observation size"
+        );
         Self {
             obs_len,
             capacity,
@@ -89,9 +92,19 @@ impl ReplayBuffer {
     }
 
     /// Stores one transition, overwriting the oldest when full.
-    pub fn push(&mut self, obs: &[f32], action: usize, reward: f32, next_obs: &[f32], terminated: bool) {
+    pub fn push(
+        &mut self,
+        obs: &[f32],
+        action: usize,
+        reward: f32,
+        next_obs: &[f32],
+        terminated: bool,
+    ) {
         let n = self.obs_len;
-        assert!(obs.len() == n && next_obs.len() == n, "observation size does not match the buffer");
+        assert!(
+            obs.len() == n && next_obs.len() == n,
+            "observation size does not match the buffer"
+        );
         let i = self.next;
         for (dst, &x) in self.obs[i * n..(i + 1) * n].iter_mut().zip(obs) {
             *dst = encode(x);
@@ -112,7 +125,9 @@ impl ReplayBuffer {
         let n = self.obs_len;
         for k in 0..batch.size {
             let i = rng.random_range(0..self.len);
-            for (dst, &b) in batch.obs[k * n..(k + 1) * n].iter_mut().zip(&self.obs[i * n..(i + 1) * n]) {
+            for (dst, &b) in
+                batch.obs[k * n..(k + 1) * n].iter_mut().zip(&self.obs[i * n..(i + 1) * n])
+            {
                 *dst = decode(b);
             }
             let src = &self.next_obs[i * n..(i + 1) * n];

@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use train::checkpoint;
 use train::config::Config;
 use train::d3qn;
-use train::env::{EpisodeStats, Env, StepOutcome};
+use train::env::{Env, EpisodeStats, StepOutcome};
 use train::net::observations_tensor;
 
 struct TwoPictures {
@@ -26,7 +26,12 @@ struct TwoPictures {
 
 impl TwoPictures {
     fn new(seed: u64) -> Self {
-        Self { rng: ChaCha8Rng::seed_from_u64(seed), bright: false, stats: EpisodeStats::default(), len: 8 }
+        Self {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            bright: false,
+            stats: EpisodeStats::default(),
+            len: 8,
+        }
     }
 
     fn draw(&mut self, obs: &mut [f32]) {
@@ -106,16 +111,31 @@ fn learns_the_right_action_and_resumes() {
     let shape = config.net_shape();
     for (pixel, right) in [(0.9f32, 2usize), (0.2, 7)] {
         let obs = vec![pixel; shape.input_len()];
-        let q = net.forward(observations_tensor(&obs, 1, &shape, &device)).into_data().try_to_vec::<f32>().unwrap();
+        let q = net
+            .forward(observations_tensor(&obs, 1, &shape, &device))
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
         assert_eq!(argmax(&q), Some(right), "picture {pixel}: Q = {q:?}");
     }
-    assert!(summary.last_eval[0].mean_return > 7.0, "greedy return {}", summary.last_eval[0].mean_return);
+    assert!(
+        summary.last_eval[0].mean_return > 7.0,
+        "greedy return {}",
+        summary.last_eval[0].mean_return
+    );
 
     // Resume for 600 more steps: counters go on, the logs grow.
     let rows_before = std::fs::read_to_string(dir.join("episodes.csv")).unwrap().lines().count();
     let longer = Config { total_steps: 3_600, ..config };
-    let resumed = d3qn::train(&longer, vec![TwoPictures::new(4), TwoPictures::new(5)], vec![], &dir, Some(&ckpt), false)
-        .unwrap();
+    let resumed = d3qn::train(
+        &longer,
+        vec![TwoPictures::new(4), TwoPictures::new(5)],
+        vec![],
+        &dir,
+        Some(&ckpt),
+        false,
+    )
+    .unwrap();
     assert_eq!(resumed.global_step, 3_600);
     assert!(resumed.updates > summary.updates);
     assert!(resumed.episodes > summary.episodes);
@@ -130,12 +150,15 @@ fn learns_the_right_action_and_resumes() {
 fn a_damaged_checkpoint_is_a_clear_error() {
     let dir = std::env::temp_dir().join(format!("train-badckpt-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    assert!(checkpoint::load_meta(&dir).unwrap_err().to_string().contains("no checkpoint directory"));
+    assert!(
+        checkpoint::load_meta(&dir).unwrap_err().to_string().contains("no checkpoint directory")
+    );
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("config.toml"), Config::default().to_toml()).unwrap();
     std::fs::write(dir.join("state.json"), "{}").unwrap();
     std::fs::write(dir.join("online.bpk"), b"garbage").unwrap();
-    let err = checkpoint::load_net(&dir, "online", &Config::default(), &Device::flex()).unwrap_err();
+    let err =
+        checkpoint::load_net(&dir, "online", &Config::default(), &Device::flex()).unwrap_err();
     assert!(err.to_string().contains("online.bpk"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -34,7 +34,11 @@ fn tract_matches_the_trainer_on_random_inputs() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     for n in [1usize, 3, 8] {
         let obs: Vec<f32> = (0..n * shape.input_len()).map(|_| rng.random::<f32>()).collect();
-        let expected = net.forward(observations_tensor(&obs, n, &shape, &device)).into_data().try_to_vec::<f32>().unwrap();
+        let expected = net
+            .forward(observations_tensor(&obs, n, &shape, &device))
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
         let got = policy.q_values(&obs).unwrap();
         assert_eq!(got.len(), n * NUM_ACTIONS);
         let worst = got.iter().zip(&expected).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
@@ -58,9 +62,16 @@ fn trained_weights_survive_the_fold_of_the_dueling_head() {
     // Q for hidden activations h = e_i (unit vectors) and h = 0, computed the long way.
     let n = NUM_ACTIONS;
     let long = |h: &[f32]| -> Vec<f32> {
-        let v: f32 = w.value.bias[0] + h.iter().enumerate().map(|(i, x)| x * w.value.weight[i]).sum::<f32>();
+        let v: f32 =
+            w.value.bias[0] + h.iter().enumerate().map(|(i, x)| x * w.value.weight[i]).sum::<f32>();
         let a: Vec<f32> = (0..n)
-            .map(|j| w.advantage.bias[j] + h.iter().enumerate().map(|(i, x)| x * w.advantage.weight[i * n + j]).sum::<f32>())
+            .map(|j| {
+                w.advantage.bias[j]
+                    + h.iter()
+                        .enumerate()
+                        .map(|(i, x)| x * w.advantage.weight[i * n + j])
+                        .sum::<f32>()
+            })
             .collect();
         let mean = a.iter().sum::<f32>() / n as f32;
         a.iter().map(|x| v + x - mean).collect()
@@ -70,9 +81,9 @@ fn trained_weights_survive_the_fold_of_the_dueling_head() {
         h.iter_mut().for_each(|x| *x = 0.0);
         h[i] = 1.5;
         let want = long(&h);
-        for j in 0..n {
+        for (j, want_j) in want.iter().enumerate() {
             let got = folded.bias[j] + 1.5 * folded.weight[i * n + j];
-            assert!((got - want[j]).abs() < 1e-5);
+            assert!((got - want_j).abs() < 1e-5);
         }
     }
 }

@@ -68,7 +68,8 @@ fn the_reward_follows_the_lidar_on_the_simulator() {
     // Fly straight from the centre of the training map: every step pays +0.8 while the nearest
     // obstacle is at least 1.5 m away and −0.8 once it is nearer, until the collision pays −10.
     let world = Arc::new(World::load(&map("train.toml")).unwrap());
-    let mut env = NavEnv::new(world.clone(), TaskConfig::default(), ObservationSpec::DEFAULT, 3).unwrap();
+    let mut env =
+        NavEnv::new(world.clone(), TaskConfig::default(), ObservationSpec::DEFAULT, 3).unwrap();
     let mut obs = vec![0.0; env.observation_len()];
     env.reset_at(world.map().spawn.position, 0.0, 3, &mut obs);
     assert!(obs.iter().all(|v| (0.0..=1.0).contains(v)));
@@ -86,6 +87,9 @@ fn the_reward_follows_the_lidar_on_the_simulator() {
     let last = *rewards.last().unwrap();
     if env.stats().collision.is_some() {
         assert_eq!(last, -10.0);
-        assert!(rewards.iter().any(|&r| r < 0.0 && r > -1.0), "no turning-zone reward before the crash");
+        assert!(
+            rewards.iter().any(|&r| r < 0.0 && r > -1.0),
+            "no turning-zone reward before the crash"
+        );
     }
 }

@@ -54,7 +54,7 @@ fn main() -> Result<(), String> {
     let inputs: Vec<f32> =
         bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
     let n = spec.observation_len();
-    if inputs.is_empty() || inputs.len() % n != 0 {
+    if inputs.is_empty() || !inputs.len().is_multiple_of(n) {
         return Err(format!(
             "{}: not a whole number of observations of {n} floats",
             args.inputs.display()

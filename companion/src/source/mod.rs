@@ -98,4 +98,10 @@ pub trait DepthSource: Send {
 
     /// What the source has delivered and dropped so far.
     fn stats(&self) -> SourceStats;
+
+    /// Whether frames come whether or not they are read (a camera). A recording is not live: it is
+    /// not read until the vehicle is ready, so a replay starts with its first frame and is repeatable.
+    fn is_live(&self) -> bool {
+        true
+    }
 }

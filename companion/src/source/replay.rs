@@ -129,4 +129,8 @@ impl DepthSource for ReplaySource {
     fn stats(&self) -> SourceStats {
         self.stats
     }
+
+    fn is_live(&self) -> bool {
+        false
+    }
 }

@@ -55,7 +55,12 @@ impl DepthSource for UdpSource {
         }
         let n = match self.socket.recv(&mut self.buf) {
             Ok(n) => n,
-            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted
+                ) =>
+            {
                 return Ok(SourceEvent::Timeout);
             }
             // A previous send to us bounced (ICMP port unreachable on some stacks): not our problem.

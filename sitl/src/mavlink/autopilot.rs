@@ -89,7 +89,10 @@ impl Mode {
 
     /// Whether HEARTBEAT's base_mode carries GUIDED_ENABLED in this mode (as ArduCopter sets it).
     pub fn guided_flag(self) -> bool {
-        matches!(self, Mode::Auto | Mode::Guided | Mode::Loiter | Mode::Rtl | Mode::PosHold | Mode::Brake)
+        matches!(
+            self,
+            Mode::Auto | Mode::Guided | Mode::Loiter | Mode::Rtl | Mode::PosHold | Mode::Brake
+        )
     }
 }
 
@@ -286,6 +289,12 @@ impl Autopilot {
         self.crashed
     }
 
+    /// ArduCopter's `land_complete`: on the floor, armed or not (a takeoff clears it, the land
+    /// detector sets it).
+    pub fn landed(&self) -> bool {
+        self.landed
+    }
+
     /// Home and local origin, world ENU, m.
     pub fn home(&self) -> [f32; 3] {
         self.home
@@ -333,7 +342,12 @@ impl Autopilot {
 
     /// Arms. `force` (param2 2989) skips the checks. `Err` carries the reason, already reported
     /// as a "PreArm: …"/"Arm: …" STATUSTEXT.
-    pub fn arm(&mut self, view: &VehicleView, force: bool, settings: &Settings) -> Result<(), String> {
+    pub fn arm(
+        &mut self,
+        view: &VehicleView,
+        force: bool,
+        settings: &Settings,
+    ) -> Result<(), String> {
         if self.armed {
             return Ok(());
         }
@@ -400,7 +414,12 @@ impl Autopilot {
     }
 
     /// Changes mode, as DO_SET_MODE or SET_MODE ask. `Err` gives the reason.
-    pub fn set_mode(&mut self, mode: Mode, view: &VehicleView, mission: &[MissionItem]) -> Result<(), String> {
+    pub fn set_mode(
+        &mut self,
+        mode: Mode,
+        view: &VehicleView,
+        mission: &[MissionItem],
+    ) -> Result<(), String> {
         if mode == Mode::Auto {
             if mission.len() <= 1 {
                 let reason = "Auto: no mission".to_string();
@@ -449,7 +468,12 @@ impl Autopilot {
     }
 
     /// MISSION_START: switch to AUTO and fly the mission from `first` (ArduCopter's behaviour).
-    pub fn mission_start(&mut self, view: &VehicleView, mission: &[MissionItem], first: u16) -> Result<(), String> {
+    pub fn mission_start(
+        &mut self,
+        view: &VehicleView,
+        mission: &[MissionItem],
+        first: u16,
+    ) -> Result<(), String> {
         if first >= 1 && (first as usize) < mission.len() {
             self.mission_seq = first;
         }
@@ -501,12 +525,18 @@ impl Autopilot {
     }
 
     /// A SET_POSITION_TARGET_LOCAL_NED for GUIDED, already interpreted (`Err` = refused, with the
-    /// reason). Returns whether it was used. Ignored outside GUIDED, on the floor and during a
-    /// takeoff; a refused one stops the vehicle.
-    pub fn guided_target(&mut self, target: Result<GuidedTarget, String>, view: &VehicleView) -> bool {
-        if self.mode != Mode::Guided || !self.armed || self.takeoff.is_some() || self.landed {
+    /// reason). Returns whether it was used. Ignored outside GUIDED and on the floor; in the takeoff
+    /// climb it replaces the takeoff; a refused one stops the vehicle.
+    pub fn guided_target(
+        &mut self,
+        target: Result<GuidedTarget, String>,
+        view: &VehicleView,
+    ) -> bool {
+        if self.mode != Mode::Guided || !self.armed || self.landed {
             return false;
         }
+        // Once off the floor a new target ends the takeoff climb, as in ArduCopter.
+        self.takeoff = None;
         match target {
             Ok(target) => {
                 let keep_height = match (self.guided, target) {
@@ -518,20 +548,50 @@ impl Autopilot {
                     }
                     _ => view.position[2],
                 };
-                self.guided = Some(GuidedCommand { target, received_s: view.time_s, hold_z: keep_height });
+                self.guided =
+                    Some(GuidedCommand { target, received_s: view.time_s, hold_z: keep_height });
                 true
             }
             Err(reason) => {
-                self.text(severity::WARNING, format!("Guided: setpoint refused ({reason}), stopping"));
+                self.text(
+                    severity::WARNING,
+                    format!("Guided: setpoint refused ({reason}), stopping"),
+                );
                 self.stop(view);
                 false
             }
         }
     }
 
+    /// CONDITION_YAW in GUIDED: turn to `heading` (rad, ENU) and keep it until a setpoint says
+    /// otherwise (ArduCopter's fixed auto-yaw). The turn rate is the controller's.
+    pub fn condition_yaw(&mut self, heading: f32, view: &VehicleView) -> Result<(), String> {
+        if self.mode != Mode::Guided || !self.armed || self.landed || !heading.is_finite() {
+            return Err("CONDITION_YAW needs GUIDED in flight".into());
+        }
+        let target = match self.guided {
+            Some(GuidedCommand { target: GuidedTarget::Velocity { velocity, .. }, .. }) => {
+                GuidedTarget::Velocity { velocity, yaw: YawTarget::Heading(heading) }
+            }
+            Some(GuidedCommand { target: GuidedTarget::Position { position, .. }, .. }) => {
+                GuidedTarget::Position { position, yaw: YawTarget::Heading(heading) }
+            }
+            None => {
+                let position = self.takeoff.unwrap_or(self.hold);
+                GuidedTarget::Position { position, yaw: YawTarget::Heading(heading) }
+            }
+        };
+        let (received_s, hold_z) =
+            self.guided.map_or((view.time_s, view.position[2]), |g| (g.received_s, g.hold_z));
+        self.guided = Some(GuidedCommand { target, received_s, hold_z });
+        Ok(())
+    }
+
     fn stop(&mut self, view: &VehicleView) {
         self.hold = view.position;
-        if let Some(GuidedCommand { target: GuidedTarget::Velocity { velocity, .. }, hold_z, .. }) = self.guided
+        if let Some(GuidedCommand {
+            target: GuidedTarget::Velocity { velocity, .. }, hold_z, ..
+        }) = self.guided
             && velocity[2].abs() < CLIMB_DEADBAND_MPS
         {
             self.hold[2] = hold_z;
@@ -540,10 +600,16 @@ impl Autopilot {
     }
 
     /// One autopilot step: what the vehicle should do now, and whether it should stay armed.
-    pub fn update(&mut self, view: &VehicleView, settings: &Settings, mission: &[MissionItem]) -> Setpoint {
+    pub fn update(
+        &mut self,
+        view: &VehicleView,
+        settings: &Settings,
+        mission: &[MissionItem],
+    ) -> Setpoint {
         if self.rtl_pending {
             self.rtl_pending = false;
-            self.rtl = RtlPhase::Climb { z: view.position[2].max(self.home[2] + settings.rtl_alt_m) };
+            self.rtl =
+                RtlPhase::Climb { z: view.position[2].max(self.home[2] + settings.rtl_alt_m) };
         }
         if !self.armed {
             self.landed = view.landed;
@@ -555,7 +621,9 @@ impl Autopilot {
         } else if !self.landed && view.landed {
             self.landed = true;
         }
-        let on_floor = self.landed && self.takeoff.is_none() && !(self.mode == Mode::Auto && self.mission_running);
+        let on_floor = self.landed
+            && self.takeoff.is_none()
+            && !(self.mode == Mode::Auto && self.mission_running);
         if on_floor {
             let since = *self.landed_since.get_or_insert(view.time_s);
             let landing_mode = self.mode == Mode::Land || self.mode == Mode::Rtl;
@@ -563,7 +631,9 @@ impl Autopilot {
                 self.disarm_now("Landed, disarming");
                 return Setpoint::still();
             }
-            if settings.disarm_delay_s > 0.0 && view.time_s - since >= settings.disarm_delay_s as f64 {
+            if settings.disarm_delay_s > 0.0
+                && view.time_s - since >= settings.disarm_delay_s as f64
+            {
                 self.disarm_now("Auto disarmed: landed");
                 return Setpoint::still();
             }
@@ -620,13 +690,19 @@ impl Autopilot {
                     VerticalSetpoint::ClimbRate { mps: velocity[2] }
                 };
                 Setpoint {
-                    horizontal: HorizontalSetpoint::World { east_mps: velocity[0], north_mps: velocity[1] },
+                    horizontal: HorizontalSetpoint::World {
+                        east_mps: velocity[0],
+                        north_mps: velocity[1],
+                    },
                     vertical,
                     yaw: yaw_setpoint(yaw),
                 }
             }
             GuidedTarget::Position { position, yaw } => Setpoint {
-                horizontal: HorizontalSetpoint::Position { east_m: position[0], north_m: position[1] },
+                horizontal: HorizontalSetpoint::Position {
+                    east_m: position[0],
+                    north_m: position[1],
+                },
                 vertical: VerticalSetpoint::Altitude { metres: position[2] },
                 yaw: yaw_setpoint(yaw),
             },
@@ -654,7 +730,12 @@ impl Autopilot {
         }
     }
 
-    fn auto_step(&mut self, view: &VehicleView, settings: &Settings, mission: &[MissionItem]) -> Setpoint {
+    fn auto_step(
+        &mut self,
+        view: &VehicleView,
+        settings: &Settings,
+        mission: &[MissionItem],
+    ) -> Setpoint {
         if !self.mission_running {
             return hold_at(self.hold);
         }
@@ -713,7 +794,12 @@ impl Autopilot {
         [xy[0], xy[1], z]
     }
 
-    fn fly_item(&mut self, item: &MissionItem, view: &VehicleView, settings: &Settings) -> Progress {
+    fn fly_item(
+        &mut self,
+        item: &MissionItem,
+        view: &VehicleView,
+        settings: &Settings,
+    ) -> Progress {
         let first = !self.item.started;
         self.item.started = true;
         match item.command {
@@ -721,7 +807,8 @@ impl Autopilot {
                 if first {
                     self.landed = false;
                     let z = self.item_target(item, view)[2];
-                    self.item.target = [view.position[0], view.position[1], z.max(view.position[2])];
+                    self.item.target =
+                        [view.position[0], view.position[1], z.max(view.position[2])];
                 }
                 if view.position[2] >= self.item.target[2] - HEIGHT_TOLERANCE_M {
                     self.hold = self.item.target;
@@ -731,11 +818,12 @@ impl Autopilot {
             }
             CMD_NAV_WAYPOINT | CMD_NAV_LOITER_TIME => {
                 if first {
-                    self.item.target = if item.command == CMD_NAV_LOITER_TIME && item.x == 0 && item.y == 0 {
-                        view.position
-                    } else {
-                        self.item_target(item, view)
-                    };
+                    self.item.target =
+                        if item.command == CMD_NAV_LOITER_TIME && item.x == 0 && item.y == 0 {
+                            view.position
+                        } else {
+                            self.item_target(item, view)
+                        };
                 }
                 let target = self.item.target;
                 if let Some(until) = self.item.hold_until {
@@ -767,7 +855,9 @@ impl Autopilot {
                     self.item.target = [t[0], t[1], view.position[2]];
                 }
                 let target = self.item.target;
-                if !self.item.landing && horizontal_distance(view.position, [target[0], target[1]]) < settings.wp_radius_m
+                if !self.item.landing
+                    && horizontal_distance(view.position, [target[0], target[1]])
+                        < settings.wp_radius_m
                 {
                     self.item.landing = true;
                 }
@@ -782,7 +872,9 @@ impl Autopilot {
             CMD_NAV_RETURN_TO_LAUNCH => {
                 if first {
                     self.hold = view.position;
-                    self.item.rtl = Some(RtlPhase::Climb { z: view.position[2].max(self.home[2] + settings.rtl_alt_m) });
+                    self.item.rtl = Some(RtlPhase::Climb {
+                        z: view.position[2].max(self.home[2] + settings.rtl_alt_m),
+                    });
                 }
                 let saved = self.rtl;
                 self.rtl = self.item.rtl.unwrap_or(RtlPhase::Land);
@@ -891,4 +983,282 @@ fn horizontal_distance(p: [f32; 3], xy: [f32; 2]) -> f32 {
 
 fn distance(a: [f32; 3], b: [f32; 3]) -> f32 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    //! The mode machine against a point-mass "vehicle" that goes where the setpoint says: no physics,
+    //! just the decisions.
+    use super::*;
+
+    const HOME: [f32; 3] = [-5.0, -5.0, 0.1];
+    const DT: f64 = 0.01;
+
+    struct PointMass {
+        view: VehicleView,
+    }
+
+    impl PointMass {
+        fn new() -> Self {
+            Self {
+                view: VehicleView {
+                    time_s: 0.0,
+                    position: HOME,
+                    velocity: [0.0; 3],
+                    yaw: 0.0,
+                    landed: true,
+                },
+            }
+        }
+
+        /// Follows the setpoint at 1 m/s at most in each axis; "landed" on the floor.
+        fn step(&mut self, sp: &Setpoint, armed: bool) {
+            let v = &mut self.view;
+            v.time_s += DT;
+            let p = v.position;
+            let (mut ve, mut vn) = match sp.horizontal {
+                HorizontalSetpoint::World { east_mps, north_mps } => (east_mps, north_mps),
+                HorizontalSetpoint::Body { forward_mps, left_mps } => {
+                    let (s, c) = v.yaw.sin_cos();
+                    (c * forward_mps - s * left_mps, s * forward_mps + c * left_mps)
+                }
+                HorizontalSetpoint::Position { east_m, north_m } => (east_m - p[0], north_m - p[1]),
+            };
+            let mut vu = match sp.vertical {
+                VerticalSetpoint::Altitude { metres } => metres - p[2],
+                VerticalSetpoint::ClimbRate { mps } => mps,
+            };
+            if !armed {
+                (ve, vn, vu) = (0.0, 0.0, -1.0);
+            }
+            let clamp = |x: f32| x.clamp(-1.0, 1.0);
+            v.velocity = [clamp(ve), clamp(vn), clamp(vu)];
+            for i in 0..3 {
+                v.position[i] += v.velocity[i] * DT as f32;
+            }
+            v.position[2] = v.position[2].max(HOME[2]);
+            if let YawSetpoint::Rate { rps } = sp.yaw {
+                v.yaw = wrap_pi(v.yaw + rps * DT as f32);
+            }
+            v.landed = v.position[2] <= HOME[2] + 1e-3 && vu <= 0.0;
+        }
+    }
+
+    fn run(ap: &mut Autopilot, pm: &mut PointMass, seconds: f64, mission: &[MissionItem]) {
+        let settings = Settings::default();
+        for _ in 0..(seconds / DT).round() as usize {
+            let sp = ap.update(&pm.view, &settings, mission);
+            pm.step(&sp, ap.armed());
+        }
+    }
+
+    fn texts(ap: &mut Autopilot) -> Vec<String> {
+        ap.drain_events()
+            .filter_map(|e| match e {
+                Event::Text { text, .. } => Some(text),
+                _ => None,
+            })
+            .collect()
+    }
+
+    fn airborne() -> (Autopilot, PointMass) {
+        let mut ap = Autopilot::new(HOME, GeoOrigin::default());
+        let mut pm = PointMass::new();
+        ap.set_mode(Mode::Guided, &pm.view, &[]).unwrap();
+        ap.arm(&pm.view, false, &Settings::default()).unwrap();
+        ap.takeoff(1.5, &pm.view).unwrap();
+        run(&mut ap, &mut pm, 3.0, &[]);
+        assert!((pm.view.position[2] - 1.6).abs() < 0.1, "{:?}", pm.view.position);
+        assert!(!pm.view.landed && ap.armed());
+        (ap, pm)
+    }
+
+    #[test]
+    fn arming_rules() {
+        let mut ap = Autopilot::new(HOME, GeoOrigin::default());
+        let pm = PointMass::new();
+        let s = Settings::default();
+        ap.set_mode(Mode::Land, &pm.view, &[]).unwrap();
+        assert!(ap.arm(&pm.view, false, &s).is_err());
+        assert!(texts(&mut ap).iter().any(|t| t == "Arm: Mode not armable"));
+        ap.set_mode(Mode::Guided, &pm.view, &[]).unwrap();
+        ap.crash("pillar-1");
+        assert!(ap.arm(&pm.view, false, &s).unwrap_err().starts_with("PreArm:"));
+        assert!(ap.arm(&pm.view, true, &s).is_ok(), "2989 forces");
+    }
+
+    #[test]
+    fn auto_disarm_when_it_never_takes_off() {
+        let mut ap = Autopilot::new(HOME, GeoOrigin::default());
+        let mut pm = PointMass::new();
+        ap.set_mode(Mode::Guided, &pm.view, &[]).unwrap();
+        ap.arm(&pm.view, false, &Settings::default()).unwrap();
+        run(&mut ap, &mut pm, 9.9, &[]);
+        assert!(ap.armed());
+        run(&mut ap, &mut pm, 0.2, &[]);
+        assert!(!ap.armed());
+    }
+
+    #[test]
+    fn guided_velocity_then_timeout_holds() {
+        let (mut ap, mut pm) = airborne();
+        let target =
+            GuidedTarget::Velocity { velocity: [0.5, 0.0, 0.0], yaw: YawTarget::Rate(0.2) };
+        assert!(ap.guided_target(Ok(target), &pm.view));
+        run(&mut ap, &mut pm, 2.0, &[]);
+        assert!(pm.view.velocity[0] > 0.4 && pm.view.yaw > 0.3);
+        let z = pm.view.position[2];
+        run(&mut ap, &mut pm, 1.5, &[]); // past GUID_TIMEOUT (3 s)
+        let stopped_at = pm.view.position;
+        run(&mut ap, &mut pm, 2.0, &[]);
+        assert!((pm.view.position[0] - stopped_at[0]).abs() < 0.05, "holds after the timeout");
+        assert!((pm.view.position[2] - z).abs() < 0.05, "zero climb holds the altitude");
+    }
+
+    #[test]
+    fn refused_setpoint_stops_and_says_why() {
+        let (mut ap, mut pm) = airborne();
+        ap.guided_target(
+            Ok(GuidedTarget::Velocity { velocity: [1.0, 0.0, 0.0], yaw: YawTarget::Hold }),
+            &pm.view,
+        );
+        run(&mut ap, &mut pm, 1.0, &[]);
+        texts(&mut ap);
+        assert!(!ap.guided_target(Err("velocity x is NaN".into()), &pm.view));
+        assert!(texts(&mut ap).iter().any(|t| t.contains("refused") && t.contains("NaN")));
+        let x = pm.view.position[0];
+        run(&mut ap, &mut pm, 2.0, &[]);
+        assert!((pm.view.position[0] - x).abs() < 0.05);
+    }
+
+    #[test]
+    fn setpoints_are_ignored_on_the_floor_and_outside_guided() {
+        let mut ap = Autopilot::new(HOME, GeoOrigin::default());
+        let pm = PointMass::new();
+        ap.set_mode(Mode::Guided, &pm.view, &[]).unwrap();
+        ap.arm(&pm.view, false, &Settings::default()).unwrap();
+        let t = GuidedTarget::Velocity { velocity: [1.0, 0.0, 0.0], yaw: YawTarget::Hold };
+        assert!(!ap.guided_target(Ok(t), &pm.view), "on the floor");
+        let (mut ap, pm) = airborne();
+        ap.set_mode(Mode::Loiter, &pm.view, &[]).unwrap();
+        assert!(!ap.guided_target(Ok(t), &pm.view), "in LOITER");
+    }
+
+    #[test]
+    fn land_and_rtl_end_disarmed_on_the_floor() {
+        let (mut ap, mut pm) = airborne();
+        ap.set_mode(Mode::Land, &pm.view, &[]).unwrap();
+        run(&mut ap, &mut pm, 6.0, &[]);
+        assert!(!ap.armed() && pm.view.landed);
+
+        let (mut ap, mut pm) = airborne();
+        ap.guided_target(
+            Ok(GuidedTarget::Position { position: [-2.0, -3.0, 1.6], yaw: YawTarget::Hold }),
+            &pm.view,
+        );
+        run(&mut ap, &mut pm, 5.0, &[]);
+        ap.set_mode(Mode::Rtl, &pm.view, &[]).unwrap();
+        run(&mut ap, &mut pm, 15.0, &[]);
+        assert!(!ap.armed());
+        assert!(
+            (pm.view.position[0] - HOME[0]).abs() < 0.5
+                && (pm.view.position[1] - HOME[1]).abs() < 0.5
+        );
+    }
+
+    fn item(seq: u16, command: u16, x: i32, y: i32, z: f32) -> MissionItem {
+        MissionItem {
+            seq,
+            command,
+            frame: 3,
+            params: [0.0; 4],
+            x,
+            y,
+            z,
+            current: 0,
+            autocontinue: 1,
+            mission_type: 0,
+            target_system: 0,
+            target_component: 0,
+        }
+    }
+
+    #[test]
+    fn auto_flies_takeoff_waypoint_land() {
+        let geo = GeoOrigin::default();
+        let (lat, lon) = geo.to_global([2.0, 1.0]);
+        let mission = [
+            super::super::mission::home_item(&geo),
+            item(1, CMD_NAV_TAKEOFF, 0, 0, 1.5),
+            item(2, CMD_NAV_WAYPOINT, lat, lon, 1.0),
+            item(3, 183, 0, 0, 0.0), // DO_SET_SERVO: done at once
+            item(4, CMD_NAV_LAND, 0, 0, 0.0),
+        ];
+        let mut ap = Autopilot::new(HOME, geo);
+        let mut pm = PointMass::new();
+        assert!(ap.set_mode(Mode::Auto, &pm.view, &mission[..1]).is_err(), "no mission");
+        ap.set_mode(Mode::Guided, &pm.view, &mission).unwrap();
+        ap.arm(&pm.view, false, &Settings::default()).unwrap();
+        ap.set_mode(Mode::Auto, &pm.view, &mission).unwrap();
+        run(&mut ap, &mut pm, 20.0, &mission);
+        let reached: Vec<u16> = ap
+            .drain_events()
+            .filter_map(|e| if let Event::MissionItemReached(s) = e { Some(s) } else { None })
+            .collect();
+        assert_eq!(reached, vec![1, 2, 4]);
+        assert!(!ap.armed(), "the LAND item disarms");
+        assert!((pm.view.position[0] - (HOME[0] + 2.0)).abs() < 0.5, "{:?}", pm.view.position);
+        assert!((pm.view.position[1] - (HOME[1] + 1.0)).abs() < 0.5);
+    }
+
+    #[test]
+    fn auto_on_the_floor_needs_a_takeoff_first() {
+        let geo = GeoOrigin::default();
+        let mission =
+            [super::super::mission::home_item(&geo), item(1, CMD_NAV_WAYPOINT, 0, 0, 1.0)];
+        let mut ap = Autopilot::new(HOME, geo);
+        let pm = PointMass::new();
+        ap.set_mode(Mode::Guided, &pm.view, &mission).unwrap();
+        ap.arm(&pm.view, false, &Settings::default()).unwrap();
+        assert_eq!(
+            ap.set_mode(Mode::Auto, &pm.view, &mission).unwrap_err(),
+            "Auto: Missing Takeoff Cmd"
+        );
+    }
+
+    #[test]
+    fn crash_disarms_and_reports_the_obstacle() {
+        let (mut ap, _pm) = airborne();
+        texts(&mut ap);
+        ap.crash("north wall");
+        assert!(!ap.armed() && ap.crashed());
+        assert!(texts(&mut ap).iter().any(|t| t.contains("collision with north wall")));
+    }
+
+    #[test]
+    fn condition_yaw_turns_and_holds_position() {
+        let (mut ap, mut pm) = airborne();
+        let start = pm.view.position;
+        ap.condition_yaw(1.0, &pm.view).unwrap();
+        let settings = Settings::default();
+        for _ in 0..300 {
+            let sp = ap.update(&pm.view, &settings, &[]);
+            assert_eq!(sp.yaw, YawSetpoint::Heading { rad: 1.0 });
+            pm.step(&sp, ap.armed());
+        }
+        assert!((pm.view.position[0] - start[0]).abs() < 0.05);
+        ap.set_mode(Mode::Loiter, &pm.view, &[]).unwrap();
+        assert!(ap.condition_yaw(1.0, &pm.view).is_err());
+    }
+
+    #[test]
+    fn mode_numbers_round_trip() {
+        for n in 0..30 {
+            if let Some(m) = Mode::from_number(n) {
+                assert_eq!(m.number(), n);
+            }
+        }
+        assert_eq!(Mode::from_number(4), Some(Mode::Guided));
+        assert_eq!(Mode::from_number(1), None);
+    }
 }

@@ -10,7 +10,7 @@
 //! not know (an unknown `MAV_CMD`, say), and ArduPilot must still answer those.
 
 use mavlink::dialects::ardupilotmega::MavMessage;
-use mavlink::{MAV_STX, MAV_STX_V2, Message, MavlinkVersion, calculate_crc};
+use mavlink::{MAV_STX, MAV_STX_V2, MavlinkVersion, Message, calculate_crc};
 
 /// MAVLink 2 header length after the start byte, bytes.
 const V2_HEADER: usize = 9;
@@ -227,7 +227,14 @@ pub struct Sender {
 }
 
 /// Appends one MAVLink 2 frame carrying `payload` (trailing zeros are trimmed here) to `out`.
-pub fn encode_v2(out: &mut Vec<u8>, sender: Sender, sequence: u8, message_id: u32, payload: &[u8], extra_crc: u8) {
+pub fn encode_v2(
+    out: &mut Vec<u8>,
+    sender: Sender,
+    sequence: u8,
+    message_id: u32,
+    payload: &[u8],
+    extra_crc: u8,
+) {
     let mut len = payload.len().min(255);
     while len > 1 && payload[len - 1] == 0 {
         len -= 1;
@@ -262,7 +269,9 @@ pub fn encode_message(out: &mut Vec<u8>, sender: Sender, sequence: u8, message: 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use mavlink::dialects::ardupilotmega::{HEARTBEAT_DATA, MavAutopilot, MavModeFlag, MavState, MavType};
+    use mavlink::dialects::ardupilotmega::{
+        HEARTBEAT_DATA, MavAutopilot, MavModeFlag, MavState, MavType,
+    };
 
     const GCS: Sender = Sender { system_id: 255, component_id: 190 };
 
@@ -337,7 +346,10 @@ mod tests {
     #[test]
     fn mavlink1_frames_are_read() {
         let mut raw = mavlink::MAVLinkV1MessageRaw::new();
-        raw.serialize_message(mavlink::MavHeader { system_id: 255, component_id: 0, sequence: 3 }, &heartbeat());
+        raw.serialize_message(
+            mavlink::MavHeader { system_id: 255, component_id: 0, sequence: 3 },
+            &heartbeat(),
+        );
         let mut reader = FrameReader::new();
         reader.push(raw.raw_bytes());
         let frame = reader.next_frame().expect("a v1 frame");

@@ -34,7 +34,11 @@ impl std::str::FromStr for GeoOrigin {
             return Err(format!("bad home \"{s}\": expected LAT,LON[,ALT]"));
         }
         let num = |i: usize, what: &str| -> Result<f64, String> {
-            parts[i].parse::<f64>().ok().filter(|v| v.is_finite()).ok_or(format!("bad {what} \"{}\" in \"{s}\"", parts[i]))
+            parts[i]
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or(format!("bad {what} \"{}\" in \"{s}\"", parts[i]))
         };
         let lat_deg = num(0, "latitude")?;
         let lon_deg = num(1, "longitude")?;
@@ -83,7 +87,10 @@ mod tests {
         for en in [[0.0, 0.0], [10.0, -7.5], [-9.99, 9.99]] {
             let (lat, lon) = g.to_global(en);
             let back = g.to_local(lat, lon);
-            assert!((back[0] - en[0]).abs() < 0.01 && (back[1] - en[1]).abs() < 0.01, "{en:?} → {back:?}");
+            assert!(
+                (back[0] - en[0]).abs() < 0.01 && (back[1] - en[1]).abs() < 0.01,
+                "{en:?} → {back:?}"
+            );
         }
         assert_eq!(g.to_global([0.0, 0.0]), g.origin_e7());
     }

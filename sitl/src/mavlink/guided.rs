@@ -159,7 +159,9 @@ pub fn interpret(t: &LocalTarget, pose: Pose, home: [f32; 3]) -> Result<GuidedTa
         let [n, e, d] = t.position;
         let position = match t.frame {
             MAV_FRAME_LOCAL_NED => [home[0] + e, home[1] + n, home[2] - d],
-            MAV_FRAME_LOCAL_OFFSET_NED => [pose.position[0] + e, pose.position[1] + n, pose.position[2] - d],
+            MAV_FRAME_LOCAL_OFFSET_NED => {
+                [pose.position[0] + e, pose.position[1] + n, pose.position[2] - d]
+            }
             _ => {
                 let [de, dn] = body_frd_to_en([n, e], pose.yaw);
                 [pose.position[0] + de, pose.position[1] + dn, pose.position[2] - d]
@@ -235,14 +237,20 @@ mod tests {
     fn positions_by_frame() {
         let mut t = target(MAV_FRAME_LOCAL_NED, POSITION_ONLY);
         t.position = [3.0, 4.0, -1.5];
-        let GuidedTarget::Position { position, .. } = interpret(&t, POSE, HOME).unwrap() else { panic!() };
+        let GuidedTarget::Position { position, .. } = interpret(&t, POSE, HOME).unwrap() else {
+            panic!()
+        };
         assert!(close(position, [4.0, 3.0, 1.6]));
         t.frame = MAV_FRAME_LOCAL_OFFSET_NED;
-        let GuidedTarget::Position { position, .. } = interpret(&t, POSE, HOME).unwrap() else { panic!() };
+        let GuidedTarget::Position { position, .. } = interpret(&t, POSE, HOME).unwrap() else {
+            panic!()
+        };
         assert!(close(position, [5.0, 5.0, 3.1]));
         t.frame = MAV_FRAME_BODY_NED;
         t.position = [1.0, 0.0, 0.0]; // one metre ahead = north
-        let GuidedTarget::Position { position, .. } = interpret(&t, POSE, HOME).unwrap() else { panic!() };
+        let GuidedTarget::Position { position, .. } = interpret(&t, POSE, HOME).unwrap() else {
+            panic!()
+        };
         assert!(close(position, [1.0, 3.0, 1.6]), "{position:?}");
     }
 
@@ -250,11 +258,15 @@ mod tests {
     fn yaw_is_absolute_ned_or_relative_in_body_frames() {
         let mut t = target(MAV_FRAME_LOCAL_NED, POSITION_ONLY & !mask::YAW);
         t.yaw = 0.0; // north
-        let GuidedTarget::Position { yaw, .. } = interpret(&t, POSE, HOME).unwrap() else { panic!() };
+        let GuidedTarget::Position { yaw, .. } = interpret(&t, POSE, HOME).unwrap() else {
+            panic!()
+        };
         assert_eq!(yaw, YawTarget::Heading(FRAC_PI_2));
         t.frame = MAV_FRAME_BODY_NED;
         t.yaw = FRAC_PI_2; // 90° clockwise of the heading = east
-        let GuidedTarget::Position { yaw, .. } = interpret(&t, POSE, HOME).unwrap() else { panic!() };
+        let GuidedTarget::Position { yaw, .. } = interpret(&t, POSE, HOME).unwrap() else {
+            panic!()
+        };
         assert_eq!(yaw, YawTarget::Heading(0.0));
     }
 

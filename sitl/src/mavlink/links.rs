@@ -105,9 +105,13 @@ pub enum Endpoint {
 pub async fn open(address: &LinkAddress) -> io::Result<Endpoint> {
     let context = |e: io::Error| io::Error::new(e.kind(), format!("{address}: {e}"));
     Ok(match address {
-        LinkAddress::TcpIn(a) => Endpoint::TcpIn(TcpListener::bind(a).await.map_err(context)?, address.clone()),
+        LinkAddress::TcpIn(a) => {
+            Endpoint::TcpIn(TcpListener::bind(a).await.map_err(context)?, address.clone())
+        }
         LinkAddress::TcpOut(a) => Endpoint::TcpOut(a.clone()),
-        LinkAddress::UdpIn(a) => Endpoint::UdpIn(UdpSocket::bind(a).await.map_err(context)?, address.clone()),
+        LinkAddress::UdpIn(a) => {
+            Endpoint::UdpIn(UdpSocket::bind(a).await.map_err(context)?, address.clone())
+        }
         LinkAddress::UdpOut(a) => {
             let socket = UdpSocket::bind("0.0.0.0:0").await.map_err(context)?;
             socket.connect(a).await.map_err(context)?;
@@ -140,7 +144,11 @@ impl Endpoint {
                 match listener.accept().await {
                     Ok((stream, peer)) => {
                         let _ = stream.set_nodelay(true);
-                        tokio::spawn(run_stream(stream, format!("{address} from {peer}"), hub.clone()));
+                        tokio::spawn(run_stream(
+                            stream,
+                            format!("{address} from {peer}"),
+                            hub.clone(),
+                        ));
                     }
                     Err(e) => {
                         eprintln!("sitl: {address}: accept failed: {e}");
@@ -206,8 +214,12 @@ async fn run_udp_in(socket: UdpSocket, address: LinkAddress, hub: LinkHub) {
     loop {
         let (n, from) = match socket.recv_from(&mut buf).await {
             Ok(x) => x,
-            // ICMP port-unreachable from a peer that went away shows up here on some systems.
-            Err(_) => continue,
+            // ICMP port-unreachable from a peer that went away shows up here on some systems;
+            // the pause keeps a persistent error from spinning.
+            Err(_) => {
+                tokio::time::sleep(Duration::from_millis(10)).await;
+                continue;
+            }
         };
         let now = tokio::time::Instant::now();
         peers.retain(|_, p| {
@@ -287,7 +299,9 @@ fn run_serial(port: Box<dyn serialport::SerialPort>, name: String, hub: LinkHub)
                 reader.push(&buf[..n]);
                 hub.frames(id, &mut reader);
             }
-            Err(e) if e.kind() == io::ErrorKind::TimedOut || e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e)
+                if e.kind() == io::ErrorKind::TimedOut
+                    || e.kind() == io::ErrorKind::Interrupted => {}
             Err(e) => {
                 eprintln!("sitl: {name}: {e}");
                 break;

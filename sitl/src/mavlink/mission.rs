@@ -4,7 +4,8 @@
 //! and ended by MISSION_ACK. Only the MISSION type is stored; fence and rally read as empty.
 
 use mavlink::dialects::ardupilotmega::{
-    MISSION_ACK_DATA, MISSION_COUNT_DATA, MISSION_REQUEST_INT_DATA, MavMessage, MavMissionResult, MavMissionType,
+    MISSION_ACK_DATA, MISSION_COUNT_DATA, MISSION_REQUEST_INT_DATA, MavMessage, MavMissionResult,
+    MavMissionType,
 };
 
 use super::geo::GeoOrigin;
@@ -96,7 +97,13 @@ impl Missions {
 
     /// MISSION_COUNT: starts an upload of `count` items (home included). Returns `true` when the
     /// stored mission changed (a count of 0 clears it).
-    pub fn on_count(&mut self, out: &mut Outbox, from: Origin, m: &MISSION_COUNT_DATA, now_s: f64) -> bool {
+    pub fn on_count(
+        &mut self,
+        out: &mut Outbox,
+        from: Origin,
+        m: &MISSION_COUNT_DATA,
+        now_s: f64,
+    ) -> bool {
         if m.mission_type != MavMissionType::MAV_MISSION_TYPE_MISSION {
             ack(out, from, MavMissionResult::MAV_MISSION_UNSUPPORTED, m.mission_type);
             return false;
@@ -131,13 +138,24 @@ impl Missions {
 
     /// MISSION_ITEM_INT or MISSION_ITEM during an upload. Returns `true` when the upload completed
     /// and the stored mission changed.
-    pub fn on_item(&mut self, out: &mut Outbox, from: Origin, item: &MissionItem, now_s: f64) -> bool {
+    pub fn on_item(
+        &mut self,
+        out: &mut Outbox,
+        from: Origin,
+        item: &MissionItem,
+        now_s: f64,
+    ) -> bool {
         if item.mission_type != 0 {
             return false;
         }
         let Some(up) = self.upload.as_mut().filter(|u| u.from.link == from.link) else {
             // ArduPilot answers an item outside a transaction with an error.
-            ack(out, from, MavMissionResult::MAV_MISSION_ERROR, MavMissionType::MAV_MISSION_TYPE_MISSION);
+            ack(
+                out,
+                from,
+                MavMissionResult::MAV_MISSION_ERROR,
+                MavMissionType::MAV_MISSION_TYPE_MISSION,
+            );
             return false;
         };
         let expected = up.items.len() as u16;
@@ -164,7 +182,12 @@ impl Missions {
         // Home stays the vehicle's own: the uploaded item 0 is a placeholder, as in ArduPilot.
         items[0] = self.items[0];
         self.items = items;
-        ack(out, from, MavMissionResult::MAV_MISSION_ACCEPTED, MavMissionType::MAV_MISSION_TYPE_MISSION);
+        ack(
+            out,
+            from,
+            MavMissionResult::MAV_MISSION_ACCEPTED,
+            MavMissionType::MAV_MISSION_TYPE_MISSION,
+        );
         true
     }
 
@@ -177,7 +200,12 @@ impl Missions {
         if up.retries >= MAX_RETRIES {
             let from = up.from;
             self.upload = None;
-            ack(out, from, MavMissionResult::MAV_MISSION_OPERATION_CANCELLED, MavMissionType::MAV_MISSION_TYPE_MISSION);
+            ack(
+                out,
+                from,
+                MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+                MavMissionType::MAV_MISSION_TYPE_MISSION,
+            );
             return;
         }
         up.retries += 1;
@@ -194,7 +222,11 @@ impl Missions {
 
     /// MISSION_REQUEST_LIST: the count (fence and rally: 0).
     pub fn on_request_list(&self, out: &mut Outbox, from: Origin, mission_type: MavMissionType) {
-        let count = if mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION { self.items.len() as u16 } else { 0 };
+        let count = if mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION {
+            self.items.len() as u16
+        } else {
+            0
+        };
         out.message(
             Destination::Link(from.link),
             MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
@@ -236,7 +268,12 @@ impl Missions {
     }
 
     /// MISSION_CLEAR_ALL: keeps only home. Returns `true` when the mission changed.
-    pub fn on_clear(&mut self, out: &mut Outbox, from: Origin, mission_type: MavMissionType) -> bool {
+    pub fn on_clear(
+        &mut self,
+        out: &mut Outbox,
+        from: Origin,
+        mission_type: MavMissionType,
+    ) -> bool {
         if mission_type != MavMissionType::MAV_MISSION_TYPE_MISSION {
             ack(out, from, MavMissionResult::MAV_MISSION_ACCEPTED, mission_type);
             return false;
@@ -310,8 +347,12 @@ mod tests {
         m.on_request(&mut out, GCS, 2, MavMissionType::MAV_MISSION_TYPE_MISSION, false, 2);
         m.on_request(&mut out, GCS, 9, MavMissionType::MAV_MISSION_TYPE_MISSION, false, 2);
         let replies: Vec<_> = out.drain().map(|r| r.payload).collect();
-        assert!(matches!(&replies[0], Payload::Message(MavMessage::MISSION_COUNT(c)) if c.count == 3));
-        assert!(matches!(&replies[1], Payload::MissionItem { item, .. } if item.command == 21 && item.current == 1));
+        assert!(
+            matches!(&replies[0], Payload::Message(MavMessage::MISSION_COUNT(c)) if c.count == 3)
+        );
+        assert!(
+            matches!(&replies[1], Payload::MissionItem { item, .. } if item.command == 21 && item.current == 1)
+        );
         assert!(matches!(&replies[2], Payload::Message(MavMessage::MISSION_ACK(a))
             if a.mavtype == MavMissionResult::MAV_MISSION_INVALID_SEQUENCE));
     }

@@ -10,7 +10,8 @@ use super::server::RunConfig;
 
 /// The links ArduPilot SITL serves under sim_vehicle.py: the ground station's TCP port, the
 /// companion's, and UDP out to a ground station on 14550.
-pub const DEFAULT_LINKS: [&str; 3] = ["tcpin:127.0.0.1:5760", "tcpin:127.0.0.1:5762", "udpout:127.0.0.1:14550"];
+pub const DEFAULT_LINKS: [&str; 3] =
+    ["tcpin:127.0.0.1:5760", "tcpin:127.0.0.1:5762", "udpout:127.0.0.1:14550"];
 
 /// Options of the simulator run mode: `sitl --map maps/map_a.toml [--speedup N] ...`.
 #[derive(Debug, Clone, clap::Args)]
@@ -36,8 +37,8 @@ pub struct RunArgs {
     /// Home (the spawn point) as LAT,LON[,ALT_AMSL]; ArduPilot SITL's default location (CMAC).
     #[arg(long, default_value = "-35.363261,149.165230,584", value_name = "LAT,LON,ALT")]
     pub home: GeoOrigin,
-    /// Directory for this run's .tlog and trajectory CSV.
-    #[arg(long, default_value = "logs", value_name = "DIR")]
+    /// Directory for this run's .tlog and trajectory CSV (runs/ is git-ignored).
+    #[arg(long, default_value = "runs/sitl", value_name = "DIR")]
     pub log_dir: PathBuf,
     /// Write no logs.
     #[arg(long)]
@@ -47,7 +48,9 @@ pub struct RunArgs {
 impl RunArgs {
     /// The run configuration, or why these options cannot run.
     pub fn into_config(self) -> Result<RunConfig, String> {
-        let map = self.map.ok_or("--map is required to run the simulator (or give a subcommand, see --help)")?;
+        let map = self
+            .map
+            .ok_or("--map is required to run the simulator (or give a subcommand, see --help)")?;
         let links = if self.mavlink.is_empty() {
             DEFAULT_LINKS.iter().map(|s| s.parse().expect("default links parse")).collect()
         } else {
@@ -62,5 +65,51 @@ impl RunArgs {
             home: self.home,
             log_dir: (!self.no_logs).then_some(self.log_dir),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Debug, Parser)]
+    struct Cli {
+        #[command(flatten)]
+        run: RunArgs,
+    }
+
+    #[test]
+    fn defaults_are_sim_vehicles() {
+        let cli = Cli::try_parse_from(["sitl", "--map", "maps/map_a.toml"]).unwrap();
+        let config = cli.run.into_config().unwrap();
+        let links: Vec<String> = config.links.iter().map(ToString::to_string).collect();
+        assert_eq!(links, DEFAULT_LINKS);
+        assert_eq!(config.depth_out, "127.0.0.1:14600");
+        assert_eq!(config.speedup, 1.0);
+        assert_eq!(config.log_dir, Some(PathBuf::from("runs/sitl")));
+    }
+
+    #[test]
+    fn links_replace_the_defaults_and_bad_ones_are_refused() {
+        let cli = Cli::try_parse_from([
+            "sitl",
+            "--map",
+            "m.toml",
+            "--mavlink",
+            "udpin:0.0.0.0:14550",
+            "--no-logs",
+        ])
+        .unwrap();
+        let config = cli.run.into_config().unwrap();
+        assert_eq!(config.links, vec!["udpin:0.0.0.0:14550".parse().unwrap()]);
+        assert_eq!(config.log_dir, None);
+        let err = Cli::try_parse_from(["sitl", "--map", "m.toml", "--mavlink", "foo:1.2.3.4:5"])
+            .unwrap_err();
+        assert!(err.to_string().contains("unknown scheme \"foo\""), "{err}");
+        let err = Cli::try_parse_from(["sitl", "--home", "north,2"]).unwrap_err();
+        assert!(err.to_string().contains("latitude"), "{err}");
+        let no_map = Cli::try_parse_from(["sitl"]).unwrap().run.into_config().unwrap_err();
+        assert!(no_map.contains("--map"));
     }
 }

@@ -20,6 +20,8 @@ pub enum Destination {
 }
 
 /// What is sent.
+// Nearly every payload is a `Message`; boxing it would allocate per message for nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Payload {
     /// A message the generated dialect can encode.

@@ -106,8 +106,8 @@ params! {
 /// Start values that come from the simulator's configuration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Startup {
-    /// The vehicle's controller limits.
-    pub gains: ControllerGains,
+    /// The vehicle's controller limits (only the limits are read).
+    pub limits: Limits,
     /// Sensor noise.
     pub noise: NoiseConfig,
     /// Depth frames per simulated second.
@@ -122,10 +122,38 @@ pub struct Params {
     values: Vec<f32>,
 }
 
+/// The controller limits the parameters expose, SI units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Largest horizontal speed, m/s.
+    pub max_speed_mps: f32,
+    /// Largest climb rate, m/s.
+    pub max_climb_mps: f32,
+    /// Largest descent rate, m/s.
+    pub max_descent_mps: f32,
+    /// Largest tilt, rad.
+    pub max_tilt_rad: f32,
+    /// Largest yaw rate, rad/s.
+    pub max_yaw_rate_rps: f32,
+}
+
+impl Limits {
+    /// The limits of a controller's gains.
+    pub fn of(g: &ControllerGains) -> Self {
+        Self {
+            max_speed_mps: g.max_speed_mps,
+            max_climb_mps: g.max_climb_mps,
+            max_descent_mps: g.max_descent_mps,
+            max_tilt_rad: g.max_tilt_rad,
+            max_yaw_rate_rps: g.max_yaw_rate_rps,
+        }
+    }
+}
+
 impl Params {
     /// The table at its start values.
     pub fn new(start: &Startup) -> Self {
-        let g = &start.gains;
+        let g = &start.limits;
         let n = &start.noise;
         let mut values = vec![0.0; DEFS.len()];
         let mut put = |id: Id, v: f32| values[id as usize] = v;
@@ -231,7 +259,7 @@ mod tests {
 
     fn params() -> Params {
         Params::new(&Startup {
-            gains: ControllerGains::default(),
+            limits: Limits::of(&ControllerGains::default()),
             noise: NoiseConfig::default(),
             camera_rate_hz: 15.0,
             speedup: 1.0,

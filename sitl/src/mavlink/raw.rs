@@ -112,7 +112,14 @@ pub fn encode_command_ack(
     // progress (3) and result_param2 (4..8) stay 0.
     p[8] = target_system;
     p[9] = target_component;
-    encode_v2(out, sender, sequence, COMMAND_ACK, &p, extra_crc(COMMAND_ACK).expect("COMMAND_ACK is in the dialect"));
+    encode_v2(
+        out,
+        sender,
+        sequence,
+        COMMAND_ACK,
+        &p,
+        extra_crc(COMMAND_ACK).expect("COMMAND_ACK is in the dialect"),
+    );
 }
 
 /// One mission item as stored: MISSION_ITEM_INT's fields, command as a plain id.
@@ -181,7 +188,14 @@ impl MissionItem {
 
     /// Appends this item as MISSION_ITEM_INT (or MISSION_ITEM when `float` is set) to `out`,
     /// addressed to `target_system`/`target_component`.
-    pub fn encode(&self, out: &mut Vec<u8>, sender: Sender, sequence: u8, float: bool, target: (u8, u8)) {
+    pub fn encode(
+        &self,
+        out: &mut Vec<u8>,
+        sender: Sender,
+        sequence: u8,
+        float: bool,
+        target: (u8, u8),
+    ) {
         let mut p = [0u8; 38];
         for (i, v) in self.params.iter().enumerate() {
             p[4 * i..4 * i + 4].copy_from_slice(&v.to_le_bytes());
@@ -204,7 +218,14 @@ impl MissionItem {
         p[36] = self.autocontinue;
         p[37] = self.mission_type;
         let id = if float { MISSION_ITEM } else { MISSION_ITEM_INT };
-        encode_v2(out, sender, sequence, id, &p, extra_crc(id).expect("mission items are in the dialect"));
+        encode_v2(
+            out,
+            sender,
+            sequence,
+            id,
+            &p,
+            extra_crc(id).expect("mission items are in the dialect"),
+        );
     }
 }
 
@@ -215,8 +236,8 @@ mod tests {
     use super::*;
     use crate::mavlink::framing::{FrameReader, encode_message};
     use mavlink::dialects::ardupilotmega::{
-        COMMAND_INT_DATA, COMMAND_LONG_DATA, MISSION_ITEM_INT_DATA, MavCmd, MavFrame, MavMessage, MavMissionType,
-        MavResult,
+        COMMAND_INT_DATA, COMMAND_LONG_DATA, MISSION_ITEM_INT_DATA, MavCmd, MavFrame, MavMessage,
+        MavMissionType, MavResult,
     };
 
     const GCS: Sender = Sender { system_id: 255, component_id: 190 };
@@ -291,7 +312,15 @@ mod tests {
         }
         // An id the dialect does not know still goes out, readable raw.
         let mut out = Vec::new();
-        encode_command_ack(&mut out, Sender { system_id: 1, component_id: 1 }, 0, 31_337, 3, 255, 190);
+        encode_command_ack(
+            &mut out,
+            Sender { system_id: 1, component_id: 1 },
+            0,
+            31_337,
+            3,
+            255,
+            190,
+        );
         let f = one_frame(&out);
         assert_eq!(f.message_id, COMMAND_ACK);
         assert_eq!(u16::from_le_bytes([f.payload()[0], f.payload()[1]]), 31_337);

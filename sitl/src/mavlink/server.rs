@@ -18,23 +18,23 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc as std_mpsc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
+use depthnav_contract::DepthImage;
 use depthnav_contract::link::LinkAddress;
 use depthnav_contract::wire::DepthFrame;
-use depthnav_contract::DepthImage;
 use mavlink::dialects::ardupilotmega::{
-    FILE_TRANSFER_PROTOCOL_DATA, MESSAGE_INTERVAL_DATA, MavMessage, MavModeFlag, MavParamType, MavSeverity,
-    MISSION_ITEM_REACHED_DATA, PARAM_VALUE_DATA, STATUSTEXT_DATA, TIMESYNC_DATA,
+    FILE_TRANSFER_PROTOCOL_DATA, MESSAGE_INTERVAL_DATA, MISSION_ITEM_REACHED_DATA, MavMessage,
+    MavModeFlag, MavParamType, MavSeverity, PARAM_VALUE_DATA, STATUSTEXT_DATA, TIMESYNC_DATA,
 };
 use tokio::sync::mpsc;
 
 use super::autopilot::{Autopilot, Event, Mode, VehicleView};
 use super::framing::{Sender, encode_message};
 use super::geo::GeoOrigin;
-use super::guided::{LocalTarget, Pose, interpret};
+use super::guided::{GuidedTarget, LocalTarget, MAV_FRAME_LOCAL_NED, Pose, YawTarget, interpret};
 use super::links::{self, LinkEvent, LinkHub};
 use super::mission::Missions;
 use super::outbox::{Destination, LinkId, Origin, Outbox, Payload};
-use super::params::{Id, Params, Startup};
+use super::params::{Id, Limits, Params, Startup};
 use super::raw::{self, CommandRequest, MissionItem, encode_command_ack};
 use super::telemetry::{self, Snapshot, Streams};
 use super::tlog::Tlog;
@@ -93,18 +93,20 @@ pub enum RunError {
 /// Runs the SITL until SIGINT/SIGTERM. Prints where it listens and what it logs to stdout.
 pub fn run(config: RunConfig) -> Result<(), RunError> {
     if !(config.speedup.is_finite() && config.speedup > 0.0) {
-        return Err(RunError::Config(format!("--speedup must be a positive number, got {}", config.speedup)));
+        return Err(RunError::Config(format!(
+            "--speedup must be a positive number, got {}",
+            config.speedup
+        )));
     }
     let world = World::load(&config.map)
         .map_err(|e| RunError::Map { path: config.map.clone(), message: e.to_string() })?;
-    let depth_addr = config
-        .depth_out
-        .to_socket_addrs()
-        .ok()
-        .and_then(|mut a| a.next())
-        .ok_or_else(|| RunError::Config(format!("--depth-out \"{}\" is not HOST:PORT", config.depth_out)))?;
+    let depth_addr =
+        config.depth_out.to_socket_addrs().ok().and_then(|mut a| a.next()).ok_or_else(|| {
+            RunError::Config(format!("--depth-out \"{}\" is not HOST:PORT", config.depth_out))
+        })?;
 
-    let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let runtime =
+        tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
     let (events_tx, events_rx) = std_mpsc::channel();
     let hub = LinkHub::new(events_tx);
     let mut endpoints = Vec::new();
@@ -213,7 +215,7 @@ impl Vehicle {
         sim.reset_on_ground(spawn.0, spawn.1, config.seed);
         let home = position(&sim);
         let params = Params::new(&Startup {
-            gains: sim.vehicle().gains().clone(),
+            limits: Limits::of(sim.vehicle().gains()),
             noise: sim_config.noise,
             camera_rate_hz: sim_config.camera.rate_hz,
             speedup: config.speedup,
@@ -289,7 +291,8 @@ impl Vehicle {
 
     fn run(&mut self, events: &std_mpsc::Receiver<LinkEvent>, stop: &AtomicBool) {
         while !stop.load(Ordering::Relaxed) {
-            let target = self.anchor_sim_s + self.anchor_wall.elapsed().as_secs_f64() * self.speedup();
+            let target =
+                self.anchor_sim_s + self.anchor_wall.elapsed().as_secs_f64() * self.speedup();
             let now = self.sim.time_s();
             if now + STEP_S <= target + 1e-9 {
                 while let Ok(e) = events.try_recv() {
@@ -341,8 +344,10 @@ impl Vehicle {
 
     fn snapshot(&self) -> Snapshot {
         let st = self.sim.state();
-        let (attitude_ned, rates_frd) =
-            telemetry::attitude_ned(&st.attitude, [st.body_rates.x, st.body_rates.y, st.body_rates.z]);
+        let (attitude_ned, rates_frd) = telemetry::attitude_ned(
+            &st.attitude,
+            [st.body_rates.x, st.body_rates.y, st.body_rates.z],
+        );
         let frame = self.sim.vehicle().params();
         let full = 4.0 * frame.max_thrust_per_motor_n;
         let thrust: f32 = st.motor_thrust.iter().sum();
@@ -360,6 +365,7 @@ impl Vehicle {
             armed: self.autopilot.armed(),
             mode: self.autopilot.mode(),
             critical: self.autopilot.crashed(),
+            landed: self.autopilot.landed(),
             landed_state: self.autopilot.landed_state(),
             throttle_pct: ((thrust / full).clamp(0.0, 1.0) * 100.0).round() as u16,
             lidar_min_m: (!self.params.lidar_failed()).then_some(self.lidar_min_m),
@@ -462,9 +468,10 @@ impl Vehicle {
         for e in events {
             match e {
                 Event::Text { severity, text } => self.status_text(severity, &text),
-                Event::MissionItemReached(seq) => self
-                    .outbox
-                    .message(Destination::All, MavMessage::MISSION_ITEM_REACHED(MISSION_ITEM_REACHED_DATA { seq })),
+                Event::MissionItemReached(seq) => self.outbox.message(
+                    Destination::All,
+                    MavMessage::MISSION_ITEM_REACHED(MISSION_ITEM_REACHED_DATA { seq }),
+                ),
                 Event::MissionCurrent(_) => {
                     let s = self.snapshot();
                     self.outbox.message(Destination::All, telemetry::mission_current(&s));
@@ -478,7 +485,12 @@ impl Vehicle {
         let severity = num_severity(severity);
         self.outbox.message(
             Destination::All,
-            MavMessage::STATUSTEXT(STATUSTEXT_DATA { severity, text: text.into(), id: 0, chunk_seq: 0 }),
+            MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+                severity,
+                text: text.into(),
+                id: 0,
+                chunk_seq: 0,
+            }),
         );
     }
 
@@ -523,9 +535,19 @@ impl Vehicle {
         match payload {
             Payload::Message(m) => encode_message(out, VEHICLE, sequence, m),
             Payload::CommandAck { command, result, target_system, target_component } => {
-                encode_command_ack(out, VEHICLE, sequence, *command, *result, *target_system, *target_component)
+                encode_command_ack(
+                    out,
+                    VEHICLE,
+                    sequence,
+                    *command,
+                    *result,
+                    *target_system,
+                    *target_component,
+                )
             }
-            Payload::MissionItem { item, float, target } => item.encode(out, VEHICLE, sequence, *float, *target),
+            Payload::MissionItem { item, float, target } => {
+                item.encode(out, VEHICLE, sequence, *float, *target)
+            }
         }
     }
 
@@ -575,7 +597,10 @@ impl Vehicle {
             LinkEvent::Opened { id, tx, name } => {
                 println!("sitl: link {id} open: {name}");
                 let streams = Streams::default();
-                self.links.insert(id, Link { tx, sequence: 0, streams, pending: Vec::with_capacity(1024), name });
+                self.links.insert(
+                    id,
+                    Link { tx, sequence: 0, streams, pending: Vec::with_capacity(1024), name },
+                );
             }
             LinkEvent::Closed { id } => {
                 if let Some(l) = self.links.remove(&id) {
@@ -588,7 +613,11 @@ impl Vehicle {
                 if let Some(t) = &mut self.tlog {
                     let _ = t.write(stamp, frame.bytes());
                 }
-                let from = Origin { link: id, system_id: frame.system_id, component_id: frame.component_id };
+                let from = Origin {
+                    link: id,
+                    system_id: frame.system_id,
+                    component_id: frame.component_id,
+                };
                 self.on_frame(from, &frame);
                 self.flush_outbox();
                 self.send_pending();
@@ -612,6 +641,10 @@ impl Vehicle {
                 if let Some(item) = MissionItem::from_frame(frame)
                     && addressed_to_us(item.target_system, item.target_component)
                 {
+                    if (item.current == 2 || item.current == 3) && !self.missions.uploading() {
+                        self.guided_mission_item(from, &item);
+                        return;
+                    }
                     let now = self.wall_s();
                     if self.missions.on_item(&mut self.outbox, from, &item, now) {
                         self.autopilot.mission_changed(self.missions.items());
@@ -622,12 +655,56 @@ impl Vehicle {
             _ => {}
         }
         let Some(msg) = frame.decode() else { return };
-        if let (Some(s), c) = (mavlink::Message::target_system_id(&msg), mavlink::Message::target_component_id(&msg))
+        if let (Some(s), c) =
+            (mavlink::Message::target_system_id(&msg), mavlink::Message::target_component_id(&msg))
             && !addressed_to_us(s, c.unwrap_or(0))
         {
             return;
         }
         self.on_message(from, msg);
+    }
+
+    /// A mission item with `current` 2 (fly there in GUIDED) or 3 (change altitude), as MAVProxy's
+    /// `guided` command and map clicks send them; answered with MISSION_ACK as ArduPilot does.
+    fn guided_mission_item(&mut self, from: Origin, item: &MissionItem) {
+        use mavlink::dialects::ardupilotmega::{
+            MISSION_ACK_DATA, MavMissionResult, MavMissionType,
+        };
+        let view = self.view();
+        let home = self.autopilot.home();
+        let geo = *self.autopilot.geo();
+        let z = match item.frame {
+            0 | 5 => home[2] + item.z - geo.alt_amsl_m as f32,
+            _ => home[2] + item.z,
+        };
+        let position = if item.current == 3 || !raw::is_global_frame(item.frame) {
+            [view.position[0], view.position[1], z]
+        } else {
+            let [e, n] = geo.to_local(item.x, item.y);
+            [home[0] + e, home[1] + n, z]
+        };
+        let target = if z.is_finite() {
+            Ok(GuidedTarget::Position { position, yaw: YawTarget::Hold })
+        } else {
+            Err(format!("altitude {} is not a number", item.z))
+        };
+        let used = self.autopilot.guided_target(target, &view);
+        self.forward_events();
+        let result = if used {
+            MavMissionResult::MAV_MISSION_ACCEPTED
+        } else {
+            MavMissionResult::MAV_MISSION_ERROR
+        };
+        self.outbox.message(
+            Destination::Link(from.link),
+            MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+                target_system: from.system_id,
+                target_component: from.component_id,
+                mavtype: result,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                opaque_id: 0,
+            }),
+        );
     }
 
     fn ack(&mut self, from: Origin, command: u16, result: u8) {
@@ -647,7 +724,8 @@ impl Vehicle {
         let now = self.sim.time_s();
         match msg {
             MavMessage::SET_MODE(m) => {
-                let result = if m.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED) {
+                let result = if m.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
+                {
                     self.change_mode(m.custom_mode)
                 } else {
                     MAV_RESULT_FAILED
@@ -661,6 +739,35 @@ impl Vehicle {
                     frame: m.coordinate_frame as u8,
                     type_mask: m.type_mask.bits(),
                     position: [m.x, m.y, m.z],
+                    velocity: [m.vx, m.vy, m.vz],
+                    acceleration: [m.afx, m.afy, m.afz],
+                    yaw: m.yaw,
+                    yaw_rate: m.yaw_rate,
+                };
+                let pose = Pose { position: view.position, yaw: view.yaw };
+                let interpreted = interpret(&target, pose, self.autopilot.home());
+                self.autopilot.guided_target(interpreted, &view);
+                self.forward_events();
+            }
+            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(m) => {
+                // Global targets are local ones relative to home: lat/lon to metres, altitude to z.
+                let view = self.view();
+                let frame = m.coordinate_frame as u8;
+                let geo = *self.autopilot.geo();
+                let [east, north] = geo.to_local(m.lat_int, m.lon_int);
+                let up = match frame {
+                    0 | 5 => m.alt - geo.alt_amsl_m as f32,
+                    _ => m.alt,
+                };
+                let target = LocalTarget {
+                    // Any supported global frame becomes LOCAL_NED; others stay unsupported.
+                    frame: if matches!(frame, 0 | 3 | 5 | 6 | 10 | 11) {
+                        MAV_FRAME_LOCAL_NED
+                    } else {
+                        frame
+                    },
+                    type_mask: m.type_mask.bits(),
+                    position: [north, east, -up],
                     velocity: [m.vx, m.vy, m.vz],
                     acceleration: [m.afx, m.afy, m.afz],
                     yaw: m.yaw,
@@ -694,7 +801,8 @@ impl Vehicle {
                         // ArduPilot tells every link about a change.
                         self.param_value(Destination::All, index);
                     }
-                    Err(e) => self.status_text(super::autopilot::severity::WARNING, &format!("Param: {e}")),
+                    Err(e) => self
+                        .status_text(super::autopilot::severity::WARNING, &format!("Param: {e}")),
                 }
             }
             MavMessage::MISSION_COUNT(m) => {
@@ -703,7 +811,9 @@ impl Vehicle {
                     self.autopilot.mission_changed(self.missions.items());
                 }
             }
-            MavMessage::MISSION_REQUEST_LIST(m) => self.missions.on_request_list(&mut self.outbox, from, m.mission_type),
+            MavMessage::MISSION_REQUEST_LIST(m) => {
+                self.missions.on_request_list(&mut self.outbox, from, m.mission_type)
+            }
             MavMessage::MISSION_REQUEST_INT(m) => self.missions.on_request(
                 &mut self.outbox,
                 from,
@@ -721,7 +831,8 @@ impl Vehicle {
                 self.autopilot.mission_seq(),
             ),
             MavMessage::MISSION_CLEAR_ALL(m) => {
-                if self.missions.on_clear(&mut self.outbox, from, m.mission_type) {
+                let changed = self.missions.on_clear(&mut self.outbox, from, m.mission_type);
+                if changed {
                     self.autopilot.mission_changed(self.missions.items());
                 }
             }
@@ -731,7 +842,12 @@ impl Vehicle {
             }
             MavMessage::REQUEST_DATA_STREAM(m) => {
                 if let Some(link) = self.links.get_mut(&from.link) {
-                    link.streams.request_data_stream(m.req_stream_id, m.req_message_rate, m.start_stop != 0, now);
+                    link.streams.request_data_stream(
+                        m.req_stream_id,
+                        m.req_message_rate,
+                        m.start_stop != 0,
+                        now,
+                    );
                 }
             }
             MavMessage::TIMESYNC(m) if m.tc1 == 0 => {
@@ -781,7 +897,10 @@ impl Vehicle {
 
     fn change_mode(&mut self, custom_mode: u32) -> u8 {
         let Some(mode) = Mode::from_number(custom_mode) else {
-            self.status_text(super::autopilot::severity::WARNING, &format!("Mode change to {custom_mode} failed"));
+            self.status_text(
+                super::autopilot::severity::WARNING,
+                &format!("Mode change to {custom_mode} failed"),
+            );
             return MAV_RESULT_FAILED;
         };
         let view = self.view();
@@ -794,7 +913,8 @@ impl Vehicle {
     fn on_command(&mut self, from: Origin, cmd: &CommandRequest) -> u8 {
         let view = self.view();
         let settings = self.params.settings();
-        let ok = |r: Result<(), String>| if r.is_ok() { MAV_RESULT_ACCEPTED } else { MAV_RESULT_FAILED };
+        let ok =
+            |r: Result<(), String>| if r.is_ok() { MAV_RESULT_ACCEPTED } else { MAV_RESULT_FAILED };
         let result = match cmd.command {
             CMD_COMPONENT_ARM_DISARM => {
                 let p2 = cmd.param(2);
@@ -807,8 +927,28 @@ impl Vehicle {
                 }
             }
             CMD_NAV_TAKEOFF => ok(self.autopilot.takeoff(cmd.param(7), &view)),
+            CMD_CONDITION_YAW => {
+                // param1 angle (deg), param3 direction (−1 CCW, 1 CW, 0 shortest), param4 1 = relative.
+                let (angle, direction, relative) =
+                    (cmd.param(1), cmd.param(3), cmd.param(4) != 0.0);
+                if !(0.0..=360.0).contains(&angle) {
+                    MAV_RESULT_FAILED
+                } else {
+                    let heading_ned = if relative {
+                        let sign = if direction < 0.0 { -1.0 } else { 1.0 };
+                        depthnav_contract::frames::enu_yaw_to_ned(view.yaw)
+                            + sign * angle.to_radians()
+                    } else {
+                        angle.to_radians()
+                    };
+                    let heading = depthnav_contract::frames::ned_yaw_to_enu(heading_ned);
+                    ok(self.autopilot.condition_yaw(heading, &view))
+                }
+            }
             CMD_NAV_LAND => ok(self.autopilot.set_mode(Mode::Land, &view, self.missions.items())),
-            CMD_NAV_RETURN_TO_LAUNCH => ok(self.autopilot.set_mode(Mode::Rtl, &view, self.missions.items())),
+            CMD_NAV_RETURN_TO_LAUNCH => {
+                ok(self.autopilot.set_mode(Mode::Rtl, &view, self.missions.items()))
+            }
             CMD_DO_SET_MODE => {
                 if (cmd.param(1) as u32) & 1 != 0 {
                     self.change_mode(cmd.param(2) as u32)
@@ -820,9 +960,9 @@ impl Vehicle {
                 let first = cmd.param(1).max(0.0) as u16;
                 ok(self.autopilot.mission_start(&view, self.missions.items(), first))
             }
-            CMD_DO_SET_MISSION_CURRENT => {
-                ok(self.autopilot.set_mission_current(cmd.param(1).max(0.0) as u16, self.missions.items()))
-            }
+            CMD_DO_SET_MISSION_CURRENT => ok(self
+                .autopilot
+                .set_mission_current(cmd.param(1).max(0.0) as u16, self.missions.items())),
             CMD_SET_MESSAGE_INTERVAL => {
                 let now = self.sim.time_s();
                 let (id, interval) = (cmd.param(1), cmd.param(2));
@@ -879,10 +1019,14 @@ impl Vehicle {
             }
             CMD_GET_MESSAGE_INTERVAL => {
                 let id = cmd.param(1).max(0.0) as u32;
-                let interval_us = self.links.get(&from.link).map_or(0, |l| l.streams.interval_us(id));
+                let interval_us =
+                    self.links.get(&from.link).map_or(0, |l| l.streams.interval_us(id));
                 self.outbox.message(
                     Destination::Link(from.link),
-                    MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA { interval_us, message_id: id as u16 }),
+                    MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
+                        interval_us,
+                        message_id: id as u16,
+                    }),
                 );
             }
             CMD_PREFLIGHT_REBOOT_SHUTDOWN => {
@@ -922,7 +1066,8 @@ fn position(sim: &Simulator) -> [f32; 3] {
 
 /// Target ids that mean this vehicle: our own, or 0 (broadcast).
 fn addressed_to_us(system: u8, component: u8) -> bool {
-    (system == 0 || system == VEHICLE.system_id) && (component == 0 || component == VEHICLE.component_id)
+    (system == 0 || system == VEHICLE.system_id)
+        && (component == 0 || component == VEHICLE.component_id)
 }
 
 fn num_severity(s: u8) -> MavSeverity {
@@ -975,6 +1120,7 @@ pub const MAV_RESULT_FAILED: u8 = 4;
 const CMD_NAV_RETURN_TO_LAUNCH: u16 = 20;
 const CMD_NAV_LAND: u16 = 21;
 const CMD_NAV_TAKEOFF: u16 = 22;
+const CMD_CONDITION_YAW: u16 = 115;
 const CMD_DO_SET_MODE: u16 = 176;
 const CMD_DO_SET_MISSION_CURRENT: u16 = 224;
 const CMD_PREFLIGHT_REBOOT_SHUTDOWN: u16 = 246;

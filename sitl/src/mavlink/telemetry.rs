@@ -11,11 +11,12 @@
 use std::f32::consts::TAU;
 
 use mavlink::dialects::ardupilotmega::{
-    ATTITUDE_DATA, AUTOPILOT_VERSION_DATA, DISTANCE_SENSOR_DATA, EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA,
-    GPS_RAW_INT_DATA, GpsFixType, HEARTBEAT_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, MISSION_CURRENT_DATA,
-    MavAutopilot, MavDataStream, MavDistanceSensor, MavLandedState, MavMessage, MavModeFlag, MavProtocolCapability,
-    MavSensorOrientation, MavState, MavSysStatusSensor, MavSysStatusSensorExtended, MavType, MavVtolState,
-    MissionState, SYS_STATUS_DATA, SYSTEM_TIME_DATA, VFR_HUD_DATA,
+    ATTITUDE_DATA, AUTOPILOT_VERSION_DATA, DISTANCE_SENSOR_DATA, EXTENDED_SYS_STATE_DATA,
+    GLOBAL_POSITION_INT_DATA, GPS_RAW_INT_DATA, GpsFixType, HEARTBEAT_DATA, HOME_POSITION_DATA,
+    LOCAL_POSITION_NED_DATA, MISSION_CURRENT_DATA, MavAutopilot, MavDataStream, MavDistanceSensor,
+    MavLandedState, MavMessage, MavModeFlag, MavProtocolCapability, MavSensorOrientation, MavState,
+    MavSysStatusSensor, MavSysStatusSensorExtended, MavType, MavVtolState, MissionState,
+    SYS_STATUS_DATA, SYSTEM_TIME_DATA, VFR_HUD_DATA,
 };
 
 use depthnav_contract::frames::{enu_to_ned, enu_yaw_to_ned};
@@ -106,7 +107,10 @@ fn rate_to_interval(hz: f32) -> Option<f64> {
 
 impl Default for Streams {
     fn default() -> Self {
-        Self { interval_s: DEFAULT_RATES.map(|(_, hz)| rate_to_interval(hz)), next_s: [0.0; DEFAULT_RATES.len()] }
+        Self {
+            interval_s: DEFAULT_RATES.map(|(_, hz)| rate_to_interval(hz)),
+            next_s: [0.0; DEFAULT_RATES.len()],
+        }
     }
 }
 
@@ -148,7 +152,13 @@ impl Streams {
 
     /// REQUEST_DATA_STREAM: sets every message of the group to `rate_hz` (or off when `start` is
     /// false or the rate is 0).
-    pub fn request_data_stream(&mut self, stream: MavDataStream, rate_hz: u16, start: bool, now_s: f64) {
+    pub fn request_data_stream(
+        &mut self,
+        stream: MavDataStream,
+        rate_hz: u16,
+        start: bool,
+        now_s: f64,
+    ) {
         for id in stream_group(stream) {
             if let Some(i) = Self::slot(*id) {
                 self.interval_s[i] = if start { rate_to_interval(rate_hz as f32) } else { None };
@@ -198,6 +208,8 @@ pub struct Snapshot {
     pub mode: Mode,
     /// Crashed (or in failsafe): system_status CRITICAL.
     pub critical: bool,
+    /// ArduCopter's `land_complete`: on the floor (armed or not).
+    pub landed: bool,
     /// Landed state.
     pub landed_state: LandedState,
     /// Throttle, percent of full thrust.
@@ -232,7 +244,8 @@ impl Snapshot {
     }
 
     fn global(&self) -> (i32, i32, i32, i32) {
-        let (lat, lon) = self.geo.to_global([self.position[0] - self.home[0], self.position[1] - self.home[1]]);
+        let (lat, lon) =
+            self.geo.to_global([self.position[0] - self.home[0], self.position[1] - self.home[1]]);
         let rel_mm = ((self.position[2] - self.home[2]) * 1000.0).round() as i32;
         let alt_mm = (self.geo.alt_amsl_m * 1000.0).round() as i32 + rel_mm;
         (lat, lon, alt_mm, rel_mm)
@@ -373,12 +386,13 @@ pub fn heartbeat(s: &Snapshot) -> MavMessage {
     if s.armed {
         base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
     }
+    // As `GCS_MAVLINK_Copter::vehicle_system_status`: failsafe/crash, else landed, else flying.
     let system_status = if s.critical {
         MavState::MAV_STATE_CRITICAL
-    } else if s.armed {
-        MavState::MAV_STATE_ACTIVE
-    } else {
+    } else if s.landed {
         MavState::MAV_STATE_STANDBY
+    } else {
+        MavState::MAV_STATE_ACTIVE
     };
     MavMessage::HEARTBEAT(HEARTBEAT_DATA {
         custom_mode: s.mode.number(),
@@ -407,7 +421,8 @@ fn sys_status(s: &Snapshot) -> MavMessage {
         | S::MAV_SYS_STATUS_SENSOR_BATTERY
         | S::MAV_SYS_STATUS_PREARM_CHECK;
     // The lidar is the "laser position" sensor, the depth camera the proximity sensor.
-    let present = always | S::MAV_SYS_STATUS_SENSOR_LASER_POSITION | S::MAV_SYS_STATUS_SENSOR_PROXIMITY;
+    let present =
+        always | S::MAV_SYS_STATUS_SENSOR_LASER_POSITION | S::MAV_SYS_STATUS_SENSOR_PROXIMITY;
     // ArduPilot reports the geofence healthy (not breached) even when there is no fence; MAVProxy
     // says "fence breach" otherwise.
     let mut health = always | S::MAV_SYS_STATUS_GEOFENCE;
@@ -511,7 +526,10 @@ pub fn autopilot_version() -> MavMessage {
 }
 
 /// Roll, pitch, yaw (MAVLink convention) and FRD rates from an FLU→ENU attitude and FLU rates.
-pub fn attitude_ned(attitude: &nalgebra::UnitQuaternion<f32>, rates_flu: [f32; 3]) -> ([f32; 3], [f32; 3]) {
+pub fn attitude_ned(
+    attitude: &nalgebra::UnitQuaternion<f32>,
+    rates_flu: [f32; 3],
+) -> ([f32; 3], [f32; 3]) {
     // Rz(yaw)·Ry(pitch)·Rx(roll) in ENU/FLU: roll is the same about the forward axis, pitch about
     // the left axis is nose-down positive (FRD: nose-up), yaw turns from CCW-from-east to CW-from-north.
     let (roll, pitch, yaw) = attitude.euler_angles();
@@ -536,6 +554,7 @@ mod tests {
             armed: true,
             mode: Mode::Guided,
             critical: false,
+            landed: false,
             landed_state: LandedState::InAir,
             throttle_pct: 50,
             lidar_min_m: Some(1.25),
@@ -552,22 +571,33 @@ mod tests {
     fn heartbeat_flags_follow_ardupilot() {
         let MavMessage::HEARTBEAT(h) = heartbeat(&snapshot()) else { panic!() };
         assert_eq!(h.custom_mode, 4);
-        assert!(h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED | MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED));
+        assert!(h.base_mode.contains(
+            MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED | MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED
+        ));
         assert_eq!(h.system_status, MavState::MAV_STATE_ACTIVE);
-        let s = Snapshot { armed: false, mode: Mode::Stabilize, ..snapshot() };
+        let s = Snapshot { armed: false, landed: true, mode: Mode::Stabilize, ..snapshot() };
         let MavMessage::HEARTBEAT(h) = heartbeat(&s) else { panic!() };
-        assert!(!h.base_mode.intersects(MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED | MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED));
+        assert!(!h.base_mode.intersects(
+            MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED | MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED
+        ));
         assert_eq!(h.system_status, MavState::MAV_STATE_STANDBY);
-        let MavMessage::HEARTBEAT(h) = heartbeat(&Snapshot { critical: true, ..s }) else { panic!() };
+        let MavMessage::HEARTBEAT(h) = heartbeat(&Snapshot { critical: true, ..s }) else {
+            panic!()
+        };
         assert_eq!(h.system_status, MavState::MAV_STATE_CRITICAL);
     }
 
     #[test]
     fn positions_are_ned_relative_to_home() {
-        let Some(MavMessage::LOCAL_POSITION_NED(p)) = build(LOCAL_POSITION_NED, &snapshot()) else { panic!() };
+        let Some(MavMessage::LOCAL_POSITION_NED(p)) = build(LOCAL_POSITION_NED, &snapshot()) else {
+            panic!()
+        };
         assert_eq!((p.x, p.y), (2.0, 1.0));
         assert!((p.z + 1.5).abs() < 1e-6 && (p.vz + 0.1).abs() < 1e-6);
-        let Some(MavMessage::GLOBAL_POSITION_INT(g)) = build(GLOBAL_POSITION_INT, &snapshot()) else { panic!() };
+        let Some(MavMessage::GLOBAL_POSITION_INT(g)) = build(GLOBAL_POSITION_INT, &snapshot())
+        else {
+            panic!()
+        };
         assert_eq!(g.relative_alt, 1500);
         assert_eq!(g.alt, 584_000 + 1500);
         assert_eq!(g.hdg, 5730);
@@ -579,7 +609,9 @@ mod tests {
         let mut s = Streams::default();
         let mut sent = Vec::new();
         s.due(0.0, |id| sent.push(id));
-        assert!(sent.contains(&ATTITUDE) && sent.contains(&HEARTBEAT) && !sent.contains(&GPS_RAW_INT));
+        assert!(
+            sent.contains(&ATTITUDE) && sent.contains(&HEARTBEAT) && !sent.contains(&GPS_RAW_INT)
+        );
         assert_eq!(s.interval_us(ATTITUDE), 250_000);
         assert!(s.set_interval(ATTITUDE, 50_000.0, 0.0));
         assert_eq!(s.interval_us(ATTITUDE), 50_000);
@@ -600,7 +632,10 @@ mod tests {
         // Facing north, nose 0.1 rad up: ENU yaw π/2, FLU pitch −0.1 (about the left axis).
         let q = UnitQuaternion::from_euler_angles(0.2, -0.1, std::f32::consts::FRAC_PI_2);
         let (att, rates) = attitude_ned(&q, [0.1, 0.2, 0.3]);
-        assert!((att[0] - 0.2).abs() < 1e-5 && (att[1] - 0.1).abs() < 1e-5 && att[2].abs() < 1e-5, "{att:?}");
+        assert!(
+            (att[0] - 0.2).abs() < 1e-5 && (att[1] - 0.1).abs() < 1e-5 && att[2].abs() < 1e-5,
+            "{att:?}"
+        );
         assert_eq!(rates, [0.1, -0.2, -0.3]);
     }
 }
