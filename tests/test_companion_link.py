@@ -104,8 +104,9 @@ class FakeAutopilot:
     """A pymavlink TCP server standing in for ArduCopter: heartbeats at 2 Hz with a settable state,
     and a record of everything the companion sends."""
 
-    def __init__(self, port: int):
-        self.conn = mavutil.mavlink_connection(f"tcpin:127.0.0.1:{port}", source_system=1, source_component=1)
+    def __init__(self, port: int, scheme: str = "tcpin"):
+        self.conn = mavutil.mavlink_connection(f"{scheme}:127.0.0.1:{port}", source_system=1, source_component=1)
+        self.scheme = scheme
         self.armed, self.mode, self.status = False, 0, STANDBY
         self.beating = True
         self.landed_state = None  # MAV_LANDED_STATE_* to send in EXTENDED_SYS_STATE, or None for none
@@ -125,7 +126,7 @@ class FakeAutopilot:
         next_beat = 0.0
         while not self._stop.is_set():
             now = time.monotonic()
-            if self.beating and now >= next_beat and self.conn.port is not None:
+            if self.beating and now >= next_beat and self._peer_known():
                 base = CUSTOM | (ARMED | mavutil.mavlink.MAV_MODE_FLAG_GUIDED_ENABLED if self.armed else 0)
                 self.conn.mav.heartbeat_send(
                     mavutil.mavlink.MAV_TYPE_QUADROTOR, mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.mode, self.status
@@ -137,6 +138,14 @@ class FakeAutopilot:
             if msg is not None and msg.get_type() != "BAD_DATA":
                 with self.lock:
                     self.received.append((time.monotonic(), msg))
+
+    def _peer_known(self) -> bool:
+        if self.scheme == "tcpin":
+            return self.conn.port is not None
+        if self.scheme == "udpin":
+            # pymavlink's udpin answers the clients it has heard from.
+            return bool(getattr(self.conn, "clients", None)) or self.conn.last_address is not None
+        return True
 
     def messages(self, kind: str, since: float = 0.0):
         with self.lock:
@@ -365,6 +374,31 @@ def test_bad_settings_are_refused(companion_bin, tmp_path):
     cfg.write_text('mavlink = "serial:/dev/ttyAMA0"\n')
     proc = subprocess.run([str(companion_bin), "--config", str(cfg)], capture_output=True, text=True, timeout=30)
     assert proc.returncode == 2 and "baud" in proc.stderr, proc.stderr
+
+
+@pytest.mark.parametrize("autopilot_scheme, companion_scheme", [("udpin", "udpout"), ("udpout", "udpin")])
+def test_udp_links_both_ways(companion_bin, models, tmp_path, autopilot_scheme, companion_scheme):
+    """udpout to an autopilot that listens, and udpin answering an autopilot that sends first."""
+    port, depth_port = free_port(socket.SOCK_DGRAM), free_port(socket.SOCK_DGRAM)
+    autopilot = FakeAutopilot(port, autopilot_scheme)
+    proc = start_companion(
+        companion_bin, "--mavlink", f"{companion_scheme}:127.0.0.1:{port}", "--depth-listen",
+        f"127.0.0.1:{depth_port}", "--model", str(models / "good.onnx"), log=tmp_path / "companion.log",
+    )
+    try:
+        assert autopilot.wait_for("HEARTBEAT", lambda m: m.type == mavutil.mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+                                  timeout=10), (tmp_path / "companion.log").read_text()
+        autopilot.ready()
+        camera = DepthCamera(depth_port)
+        camera.send(3)
+        time.sleep(1.0)
+        t0 = time.monotonic()
+        camera.send(15)
+        time.sleep(0.3)
+        assert any(not is_stop(m) for m in autopilot.messages("SET_POSITION_TARGET_LOCAL_NED", t0))
+    finally:
+        stop_process(proc)
+        autopilot.close()
 
 
 def test_recorded_flight_replays_to_the_same_decisions(companion_bin, models, tmp_path):

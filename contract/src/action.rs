@@ -62,11 +62,8 @@ mod tests {
         speeds.dedup();
         assert_eq!(speeds, vec![0.8, 0.4]);
         for speed in [0.8, 0.4] {
-            let mut rates: Vec<f32> = ACTIONS
-                .iter()
-                .filter(|a| a.forward_mps == speed)
-                .map(|a| a.yaw_rate_rps)
-                .collect();
+            let mut rates: Vec<f32> =
+                ACTIONS.iter().filter(|a| a.forward_mps == speed).map(|a| a.yaw_rate_rps).collect();
             rates.sort_by(f32::total_cmp);
             assert_eq!(rates, vec![-0.5, -0.25, 0.0, 0.25, 0.5]);
         }

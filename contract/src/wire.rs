@@ -171,7 +171,10 @@ impl DepthFrame {
     /// Offset of the next possible frame start after a bad one (`buf[1..]` searched for the
     /// magic), so a stream reader can resynchronise without losing the following frames.
     pub fn resync_offset(buf: &[u8]) -> usize {
-        buf.windows(4).skip(1).position(|w| w == MAGIC).map_or(buf.len().saturating_sub(3).max(1), |p| p + 1)
+        buf.windows(4)
+            .skip(1)
+            .position(|w| w == MAGIC)
+            .map_or(buf.len().saturating_sub(3).max(1), |p| p + 1)
     }
 }
 

@@ -43,7 +43,12 @@ fn benches(c: &mut Criterion) {
         let mut yaw = 0.0f32;
         b.iter(|| {
             yaw += 0.1;
-            camera.render_general(&world, at, &UnitQuaternion::from_euler_angles(0.0, 0.0, yaw), &mut image);
+            camera.render_general(
+                &world,
+                at,
+                &UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
+                &mut image,
+            );
             black_box(&image);
         })
     });
@@ -66,7 +71,9 @@ fn benches(c: &mut Criterion) {
     sim.reset_hovering(spawn.position, spawn.altitude, 0.0, 1);
     sim.set_setpoint(Setpoint::body(0.0, 0.5, spawn.altitude));
     group.throughput(Throughput::Elements(1));
-    group.bench_function("physics_step_with_contact_test", |b| b.iter(|| black_box(sim.step(1.0 / hz as f32))));
+    group.bench_function("physics_step_with_contact_test", |b| {
+        b.iter(|| black_box(sim.step(1.0 / hz as f32)))
+    });
     let mut vehicle = sim.vehicle().clone();
     group.bench_function("vehicle_step_only", |b| {
         b.iter(|| {

@@ -124,7 +124,13 @@ impl Simulator {
 
     /// Puts the vehicle armed and hovering at `altitude_m` over `position_xy`, facing `yaw_rad`: an
     /// episode start. Time restarts at 0.
-    pub fn reset_hovering(&mut self, position_xy: [f32; 2], altitude_m: f32, yaw_rad: f32, seed: u64) {
+    pub fn reset_hovering(
+        &mut self,
+        position_xy: [f32; 2],
+        altitude_m: f32,
+        yaw_rad: f32,
+        seed: u64,
+    ) {
         self.reset_common(seed);
         let position = Vector3::new(position_xy[0], position_xy[1], altitude_m);
         self.vehicle.reset_hovering(position, yaw_rad);
@@ -194,7 +200,9 @@ impl Simulator {
             self.steps += 1;
             if self.collision.is_none() {
                 let p = self.vehicle.state().position;
-                if let Some(surface) = self.world.contact([p.x, p.y, p.z], self.config.body_radius_m) {
+                if let Some(surface) =
+                    self.world.contact([p.x, p.y, p.z], self.config.body_radius_m)
+                {
                     let collision = Collision {
                         obstacle: self.world.surface_name(surface).to_owned(),
                         surface,
@@ -233,7 +241,12 @@ impl Simulator {
         self.camera.render_level(&self.world, [p.x, p.y, p.z], yaw, frame);
         let cam = self.camera.config();
         if self.config.noise.depth_noisy() {
-            self.config.noise.apply_depth(&mut self.rng, &mut frame.data, cam.min_range_m, cam.max_range_m);
+            self.config.noise.apply_depth(
+                &mut self.rng,
+                &mut frame.data,
+                cam.min_range_m,
+                cam.max_range_m,
+            );
         }
         self.depth_rendered += 1;
         let back = latency.min(self.depth_rendered - 1);
@@ -246,7 +259,12 @@ impl Simulator {
         let yaw = self.vehicle.heading();
         self.lidar.scan(&self.world, [p.x, p.y, p.z], yaw, &mut self.lidar_ranges);
         let cfg = self.lidar.config();
-        self.config.noise.apply_lidar(&mut self.rng, &mut self.lidar_ranges, cfg.min_range_m, cfg.max_range_m);
+        self.config.noise.apply_lidar(
+            &mut self.rng,
+            &mut self.lidar_ranges,
+            cfg.min_range_m,
+            cfg.max_range_m,
+        );
         self.lidar_ranges.iter().copied().fold(cfg.max_range_m, f32::min)
     }
 

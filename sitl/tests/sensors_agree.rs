@@ -24,11 +24,41 @@ fn test_world() -> World {
         arena: Arena { size_x: 12.0, size_y: 12.0, ceiling: 3.0 },
         spawn: Spawn { position: [0.0, 0.0], altitude: 1.5, yaw: None },
         obstacles: vec![
-            obstacle("tall-cylinder", ObstacleShape::Cylinder { center: [3.0, 1.0], radius: 0.4, height: 3.0 }),
-            obstacle("low-cylinder", ObstacleShape::Cylinder { center: [-2.5, 2.5], radius: 0.6, height: 0.9 }),
-            obstacle("wall", ObstacleShape::Wall { from: [-4.0, -3.0], to: [1.0, -4.0], thickness: 0.2, height: 3.0 }),
-            obstacle("low-wall", ObstacleShape::Wall { from: [4.0, -4.0], to: [4.0, -1.0], thickness: 0.3, height: 1.2 }),
-            obstacle("pillar", ObstacleShape::Pillar { center: [-4.0, 0.5], size: [0.6, 0.9], yaw: 0.7, height: 3.0 }),
+            obstacle(
+                "tall-cylinder",
+                ObstacleShape::Cylinder { center: [3.0, 1.0], radius: 0.4, height: 3.0 },
+            ),
+            obstacle(
+                "low-cylinder",
+                ObstacleShape::Cylinder { center: [-2.5, 2.5], radius: 0.6, height: 0.9 },
+            ),
+            obstacle(
+                "wall",
+                ObstacleShape::Wall {
+                    from: [-4.0, -3.0],
+                    to: [1.0, -4.0],
+                    thickness: 0.2,
+                    height: 3.0,
+                },
+            ),
+            obstacle(
+                "low-wall",
+                ObstacleShape::Wall {
+                    from: [4.0, -4.0],
+                    to: [4.0, -1.0],
+                    thickness: 0.3,
+                    height: 1.2,
+                },
+            ),
+            obstacle(
+                "pillar",
+                ObstacleShape::Pillar {
+                    center: [-4.0, 0.5],
+                    size: [0.6, 0.9],
+                    yaw: 0.7,
+                    height: 3.0,
+                },
+            ),
             obstacle("person", ObstacleShape::Person { position: [1.5, 3.5], height: 1.7 }),
         ],
     })
@@ -36,7 +66,8 @@ fn test_world() -> World {
 
 fn random_free_pose(world: &World, rng: &mut ChaCha8Rng) -> ([f32; 3], f32) {
     loop {
-        let p = [rng.random_range(-5.5..5.5), rng.random_range(-5.5..5.5), rng.random_range(0.4..2.6)];
+        let p =
+            [rng.random_range(-5.5..5.5), rng.random_range(-5.5..5.5), rng.random_range(0.4..2.6)];
         if world.contact(p, 0.3).is_none() {
             return (p, rng.random_range(-std::f32::consts::PI..std::f32::consts::PI));
         }
@@ -53,7 +84,12 @@ fn column_caster_matches_parry_at_random_level_poses() {
     for _ in 0..50 {
         let (p, yaw) = random_free_pose(&world, &mut rng);
         camera.render_level(&world, p, yaw, &mut fast);
-        camera.render_general(&world, p, &UnitQuaternion::from_euler_angles(0.0, 0.0, yaw), &mut general);
+        camera.render_general(
+            &world,
+            p,
+            &UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
+            &mut general,
+        );
         for (a, b) in fast.data.iter().zip(&general.data) {
             let diff = (a - b).abs();
             pixels += 1;

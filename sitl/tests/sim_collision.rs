@@ -45,7 +45,11 @@ fn flying_into_a_cylinder_names_it() {
     for _ in 0..20 {
         assert!(sim.step(0.2).is_none());
     }
-    assert!(sim.state().position.z < 0.5, "a crashed vehicle falls, z = {}", sim.state().position.z);
+    assert!(
+        sim.state().position.z < 0.5,
+        "a crashed vehicle falls, z = {}",
+        sim.state().position.z
+    );
 }
 
 #[test]

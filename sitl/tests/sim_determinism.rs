@@ -44,7 +44,12 @@ fn fly(sim: &mut Simulator, seed: u64) -> Vec<u32> {
 
 fn noisy() -> SimConfig {
     SimConfig {
-        noise: NoiseConfig { depth_std_m: 0.01, depth_dropout: 0.02, depth_latency_frames: 1, lidar_std_m: 0.02 },
+        noise: NoiseConfig {
+            depth_std_m: 0.01,
+            depth_dropout: 0.02,
+            depth_latency_frames: 1,
+            lidar_std_m: 0.02,
+        },
         ..SimConfig::default()
     }
 }

@@ -15,14 +15,23 @@ fn world() -> Arc<World> {
         spawn: Spawn { position: [0.0, 0.0], altitude: 1.5, yaw: None },
         obstacles: vec![Obstacle {
             name: "post".into(),
-            shape: ObstacleShape::Pillar { center: [3.0, 0.0], size: [0.5, 0.5], yaw: 0.3, height: 3.0 },
+            shape: ObstacleShape::Pillar {
+                center: [3.0, 0.0],
+                size: [0.5, 0.5],
+                yaw: 0.3,
+                height: 3.0,
+            },
             line: 0,
         }],
     }))
 }
 
 /// Turns in place so every frame differs; returns the frames delivered.
-fn frames(sim: &mut Simulator, n: usize, raise_latency_at: Option<(usize, usize)>) -> Vec<Vec<f32>> {
+fn frames(
+    sim: &mut Simulator,
+    n: usize,
+    raise_latency_at: Option<(usize, usize)>,
+) -> Vec<Vec<f32>> {
     sim.reset_hovering([0.0, 0.0], 1.5, 0.0, 1);
     sim.set_setpoint(Setpoint::body(0.0, 0.5, 1.5));
     (0..n)

@@ -6,6 +6,9 @@
 //! - `tract_us`: one `QNetwork::q_values` call (tract, batch 1), as the companion makes it;
 //! - `pipeline_us`: a 64×48 depth datagram decoded, min-pooled into the stack, the network run and
 //!   the argmax taken: the companion's work from frame bytes to chosen action.
+//!
+//! `--q-out FILE` also writes the Q-values of every input (tests/test_companion_model.py compares
+//! them with the trainer's golden values).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -31,6 +34,10 @@ struct Args {
     /// Untimed runs first.
     #[arg(long, default_value_t = 100)]
     warmup: usize,
+    /// Also write the Q-values of every input (little-endian f32, [K, 10]) to this file, for
+    /// comparing with another runtime or the trainer's golden values.
+    #[arg(long)]
+    q_out: Option<PathBuf>,
 }
 
 fn stats(mut us: Vec<f64>) -> String {
@@ -73,6 +80,14 @@ fn main() -> Result<(), String> {
     }
     net.q_values(observations[0], &mut q).map_err(|e| e.to_string())?;
     let first_q = q;
+    if let Some(path) = &args.q_out {
+        let mut bytes = Vec::with_capacity(observations.len() * NUM_ACTIONS * 4);
+        for obs in &observations {
+            net.q_values(obs, &mut q).map_err(|e| e.to_string())?;
+            bytes.extend(q.iter().flat_map(|v| v.to_le_bytes()));
+        }
+        std::fs::write(path, bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
 
     // Camera-sized frames built from the observations (so the pooled values differ per frame).
     let datagrams: Vec<Vec<u8>> = observations

@@ -86,7 +86,11 @@ impl ObstacleShape {
     pub fn prisms(&self) -> Vec<Prism> {
         match *self {
             ObstacleShape::Cylinder { center, radius, height } => {
-                vec![Prism { footprint: Footprint::Circle { center, radius }, z_min: 0.0, z_max: height }]
+                vec![Prism {
+                    footprint: Footprint::Circle { center, radius },
+                    z_min: 0.0,
+                    z_max: height,
+                }]
             }
             ObstacleShape::Wall { from, to, thickness, height } => {
                 let (dx, dy) = (to[0] - from[0], to[1] - from[1]);
@@ -98,19 +102,26 @@ impl ObstacleShape {
                 vec![Prism { footprint, z_min: 0.0, z_max: height }]
             }
             ObstacleShape::Pillar { center, size, yaw, height } => {
-                let footprint = Footprint::Rect { center, half: [size[0] / 2.0, size[1] / 2.0], yaw };
+                let footprint =
+                    Footprint::Rect { center, half: [size[0] / 2.0, size[1] / 2.0], yaw };
                 vec![Prism { footprint, z_min: 0.0, z_max: height }]
             }
             ObstacleShape::Person { position, height } => {
                 let shoulders = height * PERSON_SHOULDER_FRACTION;
                 vec![
                     Prism {
-                        footprint: Footprint::Circle { center: position, radius: PERSON_BODY_RADIUS },
+                        footprint: Footprint::Circle {
+                            center: position,
+                            radius: PERSON_BODY_RADIUS,
+                        },
                         z_min: 0.0,
                         z_max: shoulders,
                     },
                     Prism {
-                        footprint: Footprint::Circle { center: position, radius: PERSON_HEAD_RADIUS },
+                        footprint: Footprint::Circle {
+                            center: position,
+                            radius: PERSON_HEAD_RADIUS,
+                        },
                         z_min: shoulders,
                         z_max: height,
                     },
@@ -144,7 +155,11 @@ mod tests {
 
     #[test]
     fn rect_signed_distance() {
-        let r = Footprint::Rect { center: [1.0, 0.0], half: [1.0, 0.5], yaw: std::f32::consts::FRAC_PI_2 };
+        let r = Footprint::Rect {
+            center: [1.0, 0.0],
+            half: [1.0, 0.5],
+            yaw: std::f32::consts::FRAC_PI_2,
+        };
         // Rotated 90°: extends ±0.5 in x and ±1 in y around (1, 0).
         assert!((r.signed_distance([1.0, 0.0]) + 0.5).abs() < 1e-6);
         assert!((r.signed_distance([2.5, 0.0]) - 1.0).abs() < 1e-6);

@@ -26,7 +26,14 @@ pub struct CameraConfig {
 
 impl Default for CameraConfig {
     fn default() -> Self {
-        Self { width: 64, height: 48, hfov_deg: 90.0, min_range_m: 0.1, max_range_m: 10.0, rate_hz: 15.0 }
+        Self {
+            width: 64,
+            height: 48,
+            hfov_deg: 90.0,
+            min_range_m: 0.1,
+            max_range_m: 10.0,
+            rate_hz: 15.0,
+        }
     }
 }
 
@@ -70,15 +77,26 @@ impl DepthCamera {
     }
 
     fn clamp_depth(&self, depth: Option<f32>) -> f32 {
-        depth.map_or(self.config.max_range_m, |d| d.clamp(self.config.min_range_m, self.config.max_range_m))
+        depth.map_or(self.config.max_range_m, |d| {
+            d.clamp(self.config.min_range_m, self.config.max_range_m)
+        })
     }
 
     /// Renders a level camera at `position` (world ENU, m) looking along `yaw` (rad, ENU): the
     /// column-wise path. The camera is stabilised in roll and pitch, as on a gimbal or with its image
     /// compensated for attitude, so its columns stay vertical.
-    pub fn render_level(&mut self, world: &World, position: [f32; 3], yaw: f32, out: &mut DepthImage) {
+    pub fn render_level(
+        &mut self,
+        world: &World,
+        position: [f32; 3],
+        yaw: f32,
+        out: &mut DepthImage,
+    ) {
         let (w, h) = (self.config.width, self.config.height);
-        assert!(out.width == w && out.height == h && out.data.len() == w * h, "image of the camera's size");
+        assert!(
+            out.width == w && out.height == h && out.data.len() == w * h,
+            "image of the camera's size"
+        );
         let (sin, cos) = yaw.sin_cos();
         let ceiling = world.map().arena.ceiling;
         self.caster.begin(world.prisms(), [position[0], position[1]]);
@@ -104,13 +122,18 @@ impl DepthCamera {
         out: &mut DepthImage,
     ) {
         let (w, h) = (self.config.width, self.config.height);
-        assert!(out.width == w && out.height == h && out.data.len() == w * h, "image of the camera's size");
+        assert!(
+            out.width == w && out.height == h && out.data.len() == w * h,
+            "image of the camera's size"
+        );
         for (r, &rise) in self.rows.iter().enumerate() {
             for (c, &(dir, stretch)) in self.columns.iter().enumerate() {
                 // Camera-frame ray with unit forward component: its time of impact is planar depth.
                 let cam = nalgebra::Vector3::new(1.0, dir[1] * stretch, rise);
                 let d = attitude * cam;
-                let hit = world.cast_ray(position, [d.x, d.y, d.z], self.config.max_range_m).map(|(t, _)| t);
+                let hit = world
+                    .cast_ray(position, [d.x, d.y, d.z], self.config.max_range_m)
+                    .map(|(t, _)| t);
                 out.data[r * w + c] = self.clamp_depth(hit);
             }
         }

@@ -49,8 +49,11 @@ impl ColumnCaster {
             let (dx, dy) = (centre[0] - origin[0], centre[1] - origin[1]);
             let dist = dx.hypot(dy);
             // A little slack so rounding never drops a ray that grazes the bounding circle.
-            let half_width =
-                if dist > radius * 1.001 { (radius / dist).asin() + 1e-3 } else { std::f32::consts::TAU };
+            let half_width = if dist > radius * 1.001 {
+                (radius / dist).asin() + 1e-3
+            } else {
+                std::f32::consts::TAU
+            };
             self.spans.push((dy.atan2(dx), half_width));
             let local = match p.footprint {
                 Footprint::Circle { center, radius } => {
@@ -91,7 +94,14 @@ impl ColumnCaster {
     /// counter-clockwise around the circle from the heading, in the heading's frame) turned by `yaw`.
     /// Writes each ray's first hit (m, `max_dist` if none) into `ranges`, testing only the rays that
     /// fall within a prism's bearing span, so the cost follows what is in view.
-    pub fn level_scan(&self, z: f32, yaw: f32, beams: &[[f32; 2]], max_dist: f32, ranges: &mut [f32]) {
+    pub fn level_scan(
+        &self,
+        z: f32,
+        yaw: f32,
+        beams: &[[f32; 2]],
+        max_dist: f32,
+        ranges: &mut [f32],
+    ) {
         use std::f32::consts::TAU;
         let n = beams.len();
         assert_eq!(ranges.len(), n, "one range per beam");
@@ -106,7 +116,10 @@ impl ColumnCaster {
                 (0, n as i64 - 1)
             } else {
                 let rel = (centre - yaw).rem_euclid(TAU);
-                (((rel - half_width) / step).ceil() as i64, ((rel + half_width) / step).floor() as i64)
+                (
+                    ((rel - half_width) / step).ceil() as i64,
+                    ((rel + half_width) / step).floor() as i64,
+                )
             };
             for k in first..=last {
                 let i = k.rem_euclid(n as i64) as usize;

@@ -145,7 +145,12 @@ impl World {
 
     /// Casts a ray through the rapier world: the general 3D path, for any sensor pose.
     /// `dir` need not be unit length; the distance returned is in units of `|dir|`.
-    pub fn cast_ray(&self, origin: [f32; 3], dir: [f32; 3], max_toi: f32) -> Option<(f32, Surface)> {
+    pub fn cast_ray(
+        &self,
+        origin: [f32; 3],
+        dir: [f32; 3],
+        max_toi: f32,
+    ) -> Option<(f32, Surface)> {
         let ray = Ray::new(Vector::from(origin), Vector::from(dir));
         self.query_pipeline()
             .cast_ray(&ray, max_toi, true)
@@ -176,8 +181,13 @@ fn prism_collider(prism: &Prism) -> rapier3d::geometry::Collider {
                 ))
                 .build()
         }
-        Footprint::Rect { center, half, yaw } => ColliderBuilder::cuboid(half[0], half[1], half_height)
-            .position(Pose::from_parts(Vector::new(center[0], center[1], z), Rot3::from_rotation_z(yaw)))
-            .build(),
+        Footprint::Rect { center, half, yaw } => {
+            ColliderBuilder::cuboid(half[0], half[1], half_height)
+                .position(Pose::from_parts(
+                    Vector::new(center[0], center[1], z),
+                    Rot3::from_rotation_z(yaw),
+                ))
+                .build()
+        }
     }
 }
