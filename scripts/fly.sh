@@ -5,5 +5,6 @@
 #   scripts/fly.sh [--map maps/map_a.toml] [--model models/d3qn.onnx] [--steps 250] [--speedup 1]
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/depthnav-target}"
 bash "$root/scripts/bootstrap.sh"
 exec "$root/.venv/bin/python" "$root/scripts/fly.py" "$@"

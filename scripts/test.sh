@@ -15,5 +15,14 @@ echo "== cargo clippy"
 cargo clippy --workspace --all-targets --quiet -- -D warnings
 echo "== cargo test"
 cargo test --workspace --quiet
+echo "== release binaries for the end-to-end tests"
+# One build per package, as the scripts build them, so the tests never start cargo themselves.
+for pkg in sitl companion train; do cargo build --release --quiet -p "$pkg" --bins; done
+export SITL_BIN="$CARGO_TARGET_DIR/release/sitl"
+export COMPANION_BIN="$CARGO_TARGET_DIR/release/companion"
+export COMPANION_BENCH_BIN="$CARGO_TARGET_DIR/release/companion-bench"
+export TRAIN_BIN="$CARGO_TARGET_DIR/release/train"
+echo "== the shipped model on all four maps (the paper's Table 1; through tract, as the companion)"
+"$TRAIN_BIN" eval --model models/d3qn.onnx --trials 20 --seed 7 --out "$CARGO_TARGET_DIR/eval-ci"
 echo "== pytest (end-to-end: real processes, real sockets, pymavlink)"
 .venv/bin/python -m pytest -q tests

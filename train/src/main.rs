@@ -78,7 +78,7 @@ enum Command {
         #[arg(long, default_value_t = 500)]
         max_steps: usize,
         /// Directory for `eval.json` and one trajectory PNG per map.
-        #[arg(long, default_value = "eval")]
+        #[arg(long, default_value = "runs/eval")]
         out: PathBuf,
     },
     /// Draw a run's `curves.png` from its CSV logs (also done at the end of `run`).
