@@ -20,6 +20,9 @@ from pathlib import Path
 
 import pytest
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+import fly  # noqa: E402
+
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
@@ -37,21 +40,6 @@ YAW_RATES = {-0.5, -0.25, 0.0, 0.25, 0.5}
 
 
 # ---------------------------------------------------------------- helpers shared with test_hil_*.py
-
-
-def cargo_binary(name: str, package: str, release: bool = False) -> Path:
-    """Builds `package`'s binary `name` with cargo and returns its path."""
-    cmd = ["cargo", "build", "-q", "-p", package, "--bin", name, "--message-format=json"]
-    if release:
-        cmd.append("--release")
-    out = subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True).stdout
-    import json
-
-    for line in out.splitlines():
-        msg = json.loads(line)
-        if msg.get("reason") == "compiler-artifact" and msg.get("executable") and msg["target"]["name"] == name:
-            return Path(msg["executable"])
-    raise RuntimeError(f"cargo did not report an executable for {package}/{name}")
 
 
 def make_fixture_models(out_dir: Path) -> Path:
@@ -190,7 +178,7 @@ def stop_process(proc: subprocess.Popen) -> int:
 
 @pytest.fixture(scope="module")
 def companion_bin() -> Path:
-    return cargo_binary("companion", "companion")
+    return fly.cargo_binary("companion", "companion", release=False)
 
 
 @pytest.fixture(scope="module")
