@@ -38,6 +38,7 @@ ROOT = Path(__file__).resolve().parents[1]
 mavlink = mavutil.mavlink
 GUIDED = 4
 GCS_SYSTEM, GCS_COMPONENT = 255, 190
+VEHICLE = (1, 1)  # the autopilot's system and component
 
 
 def cargo_binary(package: str, name: str, release: bool = True) -> Path:
@@ -151,6 +152,7 @@ class Pilot:
         if self.conn.wait_heartbeat(timeout=timeout) is None:
             raise RuntimeError(f"no heartbeat on {address}")
         self.texts: list[str] = []
+        self.heard: set[tuple[int, int]] = set()  # (system, component) of every sender seen
         self.position = None  # last LOCAL_POSITION_NED
         self.collided = False
 
@@ -163,11 +165,17 @@ class Pilot:
         if m is None:
             return None
         kind = m.get_type()
+        source = (m.get_srcSystem(), m.get_srcComponent())
+        self.heard.add(source)
         if kind == "STATUSTEXT":
+            # The autopilot routes other components' texts (the companion's) here too.
             self.texts.append(m.text)
-            if "collision" in m.text.lower():
+            if source == VEHICLE and "collision" in m.text.lower():
                 self.collided = True
-        elif kind == "LOCAL_POSITION_NED":
+            return m if types is None or kind in types else None
+        if source != VEHICLE:
+            return None  # e.g. the companion's HEARTBEAT, routed by the autopilot
+        if kind == "LOCAL_POSITION_NED":
             self.position = m
         return m if types is None or kind in types else None
 

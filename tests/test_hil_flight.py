@@ -189,6 +189,9 @@ def test_companion_flies_over_the_link(binaries, fixture_models, tmp_path, link)
         rows = f.fly_until_steps(25, timeout=60)
         assert len(rows) >= 25
         assert not f.pilot.collided
+        # The autopilot routes the companion's HEARTBEAT and STATUSTEXT to the ground station.
+        assert (1, 191) in f.pilot.heard, f.pilot.heard
+        assert "Companion: flying policy" in f.pilot.texts, f.pilot.texts
         f.pilot.land()
     finally:
         f.close()

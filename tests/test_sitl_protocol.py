@@ -234,6 +234,9 @@ def test_several_clients_at_once(sitl_bin, tmp_path):
         ack = u.recv_match(type="COMMAND_ACK", blocking=True, timeout=10)
         assert ack is not None and ack.target_system == 254
         assert b.recv("COMMAND_ACK", timeout=1) is None
+        # As ArduPilot routes: one client's broadcast reaches the others that have spoken (a has).
+        u.mav.statustext_send(mavlink.MAV_SEVERITY_INFO, b"hello from 254")
+        assert a.recv("STATUSTEXT", cond=lambda m: m.text == "hello from 254" and m.get_srcSystem() == 254)
         for v in (a, b):
             v.close()
     finally:

@@ -138,7 +138,11 @@ class Vehicle:
                 continue
             if m.get_type() == "STATUSTEXT":
                 self.texts.append(m.text)
-            if m.get_type() in types and (cond is None or cond(m)):
+            # The vehicle routes other senders' messages (MAVProxy's heartbeat) here too; only
+            # their STATUSTEXT counts, as a ground station shows it.
+            from_vehicle = (m.get_srcSystem(), m.get_srcComponent()) == (1, 1)
+            wanted = from_vehicle or m.get_type() == "STATUSTEXT"
+            if m.get_type() in types and wanted and (cond is None or cond(m)):
                 return m
         return None
 

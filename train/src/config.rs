@@ -41,6 +41,9 @@ pub struct Config {
     /// Discount factor.
     #[arg(long, default_value_t = Config::default().gamma)]
     pub gamma: f32,
+    /// Steps summed in each replayed return before bootstrapping (1 = the textbook DQN target).
+    #[arg(long, default_value_t = Config::default().n_step)]
+    pub n_step: usize,
     /// Environment steps between copies of the online network into the target network.
     #[arg(long, default_value_t = Config::default().target_network_frequency)]
     pub target_network_frequency: usize,
@@ -116,6 +119,7 @@ impl Default for Config {
             learning_rate: 2.5e-4,
             buffer_size: 100_000,
             gamma: 0.99,
+            n_step: 3,
             target_network_frequency: 2_000,
             batch_size: 64,
             start_e: 1.0,
@@ -214,8 +218,11 @@ impl Config {
             || self.batch_size == 0
             || self.hidden == 0
             || self.train_frequency == 0
+            || self.n_step == 0
         {
-            return bad("num_envs, batch_size, hidden and train_frequency must be positive");
+            return bad(
+                "num_envs, batch_size, hidden, train_frequency and n_step must be positive",
+            );
         }
         if self.buffer_size < self.batch_size {
             return bad("buffer_size must hold at least one batch");

@@ -2,9 +2,10 @@
 //!
 //! Several worlds are stepped side by side; their observations go through the online network as
 //! one batch. Every `train_frequency` environment steps, one minibatch from the replay buffer
-//! takes one Adam step on the Huber loss between `Q(s, a)` and the double-DQN target
-//! `r + γ (1 − terminated) Q_target(s', argmax_a' Q_online(s', a'))`. Truncation at the step
-//! limit is not termination: those transitions still bootstrap. The target network is a copy of
+//! takes one Adam step on the Huber loss between `Q(s, a)` and the n-step double-DQN target
+//! `r_t + … + γ^(n−1) r_{t+n−1} + γ^n (1 − terminated) Q_target(s', argmax_a' Q_online(s', a'))`
+//! with `s' = s_{t+n}` (`n_step = 1` is the textbook target). Truncation at the step limit is not
+//! termination: those transitions still bootstrap. The target network is a copy of
 //! the online one, refreshed every `target_network_frequency` steps.
 
 use std::fs::File;
@@ -29,7 +30,7 @@ use crate::checkpoint::{self, CheckpointError, RunState};
 use crate::config::Config;
 use crate::env::Env;
 use crate::net::{NetShape, QNet, observations_tensor};
-use crate::replay::{Batch, ReplayBuffer};
+use crate::replay::{Batch, NStepQueue, ReplayBuffer};
 
 /// Why a run stopped early.
 #[derive(Debug, thiserror::Error)]
@@ -205,6 +206,8 @@ pub fn train<E: Env>(
     let huber = HuberLossConfig::new(config.huber_delta).init();
     let mut replay = ReplayBuffer::new(config.buffer_size, obs_len);
     let mut batch = Batch::new(config.batch_size, obs_len);
+    let mut n_step: Vec<NStepQueue> =
+        (0..envs.len()).map(|_| NStepQueue::new(config.n_step, config.gamma)).collect();
     let mut logs = Logs {
         episodes: open_log(
             run_dir,
@@ -267,12 +270,14 @@ pub fn train<E: Env>(
             let range = i * obs_len..(i + 1) * obs_len;
             let out = env.step(actions[i], &mut next_obs[range.clone()]);
             // A truncated transition keeps its real next observation: it bootstraps.
-            replay.push(
+            n_step[i].push(
+                &mut replay,
                 &obs[range.clone()],
                 actions[i],
                 out.reward,
                 &next_obs[range.clone()],
                 out.terminated,
+                out.truncated,
             );
             if out.terminated || out.truncated {
                 let s = env.stats();
@@ -459,9 +464,7 @@ pub fn update(
     let next_actions = online.valid().forward(next.clone()).argmax(1);
     let next_q = target.forward(next).gather(1, next_actions);
     let next_q = next_q.into_data().try_to_vec::<f32>().expect("f32 Q-values");
-    let y: Vec<f32> = (0..b)
-        .map(|k| batch.rewards[k] + config.gamma * (1.0 - batch.terminated[k]) * next_q[k])
-        .collect();
+    let y: Vec<f32> = (0..b).map(|k| batch.rewards[k] + batch.discounts[k] * next_q[k]).collect();
 
     let obs = observations_tensor(&batch.obs, b, shape, ad_device);
     let actions =

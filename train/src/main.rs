@@ -406,7 +406,7 @@ fn bench(
     let mut replay = replay::ReplayBuffer::new(1000, shape.input_len());
     for _ in 0..1000 {
         let o: Vec<f32> = (0..shape.input_len()).map(|_| rng.random::<f32>()).collect();
-        replay.push(&o, rng.random_range(0..NUM_ACTIONS), rng.random(), &o, false);
+        replay.push(&o, rng.random_range(0..NUM_ACTIONS), rng.random(), &o, 0.99);
     }
     let mut batch = replay::Batch::new(config.batch_size, shape.input_len());
     let target = online.valid();

@@ -5,6 +5,8 @@
 //! camera's 10 m range, which the network does not notice. Sampling decodes into buffers owned by
 //! the caller, so the training loop allocates nothing per update.
 
+use std::collections::VecDeque;
+
 use rand::RngExt;
 
 /// One sampled minibatch, decoded to floats, in buffers reused across updates.
@@ -18,11 +20,11 @@ pub struct Batch {
     pub next_obs: Vec<f32>,
     /// `[size]` action indices.
     pub actions: Vec<i64>,
-    /// `[size]` rewards.
+    /// `[size]` rewards: the discounted sum over the transition's steps.
     pub rewards: Vec<f32>,
-    /// `[size]` 1.0 where the episode terminated (collision) at this transition, else 0.0.
-    /// Truncation at the step limit is not termination: the target still bootstraps.
-    pub terminated: Vec<f32>,
+    /// `[size]` discount of the bootstrapped value: `γ^m` after `m` steps, 0 where the episode
+    /// terminated (collision). Truncation at the step limit is not termination: it bootstraps.
+    pub discounts: Vec<f32>,
 }
 
 impl Batch {
@@ -34,7 +36,7 @@ impl Batch {
             next_obs: vec![0.0; size * obs_len],
             actions: vec![0; size],
             rewards: vec![0.0; size],
-            terminated: vec![0.0; size],
+            discounts: vec![0.0; size],
         }
     }
 }
@@ -50,7 +52,7 @@ pub struct ReplayBuffer {
     next_obs: Vec<u8>,
     actions: Vec<u8>,
     rewards: Vec<f32>,
-    terminated: Vec<bool>,
+    discounts: Vec<f32>,
 }
 
 fn encode(x: f32) -> u8 {
@@ -77,7 +79,7 @@ impl ReplayBuffer {
             next_obs: vec![0; capacity * obs_len],
             actions: vec![0; capacity],
             rewards: vec![0.0; capacity],
-            terminated: vec![false; capacity],
+            discounts: vec![0.0; capacity],
         }
     }
 
@@ -91,14 +93,15 @@ impl ReplayBuffer {
         self.len == 0
     }
 
-    /// Stores one transition, overwriting the oldest when full.
+    /// Stores one transition, overwriting the oldest when full. `discount` is what the value of
+    /// `next_obs` is worth in the target (`γ^steps`, 0 after a collision).
     pub fn push(
         &mut self,
         obs: &[f32],
         action: usize,
         reward: f32,
         next_obs: &[f32],
-        terminated: bool,
+        discount: f32,
     ) {
         let n = self.obs_len;
         assert!(
@@ -114,7 +117,7 @@ impl ReplayBuffer {
         }
         self.actions[i] = action as u8;
         self.rewards[i] = reward;
-        self.terminated[i] = terminated;
+        self.discounts[i] = discount;
         self.next = (i + 1) % self.capacity;
         self.len = (self.len + 1).min(self.capacity);
     }
@@ -136,7 +139,60 @@ impl ReplayBuffer {
             }
             batch.actions[k] = self.actions[i] as i64;
             batch.rewards[k] = self.rewards[i];
-            batch.terminated[k] = if self.terminated[i] { 1.0 } else { 0.0 };
+            batch.discounts[k] = self.discounts[i];
+        }
+    }
+}
+
+/// One world's last `n` steps, turned into n-step transitions for the replay buffer:
+/// `(s_t, a_t, r_t + γ r_{t+1} + … + γ^(m−1) r_{t+m−1}, s_{t+m}, γ^m)` with `m = n`, or fewer
+/// where the episode ended first (discount 0 after a collision). `n = 1` is the plain DQN
+/// transition. Longer returns carry the collision penalty back to the decisions that led to it
+/// in fewer updates.
+#[derive(Debug, Clone)]
+pub struct NStepQueue {
+    n: usize,
+    gamma: f32,
+    pending: VecDeque<(Vec<f32>, usize, f32)>,
+    spare: Vec<Vec<f32>>,
+}
+
+impl NStepQueue {
+    /// A queue of `n ≥ 1` steps discounted by `gamma`.
+    pub fn new(n: usize, gamma: f32) -> Self {
+        assert!(n >= 1, "n-step returns need n ≥ 1");
+        Self { n, gamma, pending: VecDeque::with_capacity(n), spare: Vec::with_capacity(n) }
+    }
+
+    /// Records the step `obs --action/reward--> next_obs` and moves every transition that is now
+    /// complete into `replay`. After the episode's last step (`terminated` or `truncated`) the
+    /// queue is empty.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(
+        &mut self,
+        replay: &mut ReplayBuffer,
+        obs: &[f32],
+        action: usize,
+        reward: f32,
+        next_obs: &[f32],
+        terminated: bool,
+        truncated: bool,
+    ) {
+        let mut copy = self.spare.pop().unwrap_or_default();
+        copy.clear();
+        copy.extend_from_slice(obs);
+        self.pending.push_back((copy, action, reward));
+        let ended = terminated || truncated;
+        while self.pending.len() == self.n || (ended && !self.pending.is_empty()) {
+            let (mut ret, mut discount) = (0.0, 1.0);
+            for (_, _, r) in &self.pending {
+                ret += discount * r;
+                discount *= self.gamma;
+            }
+            let (first_obs, first_action, _) = self.pending.pop_front().expect("not empty");
+            let discount = if terminated { 0.0 } else { discount };
+            replay.push(&first_obs, first_action, ret, next_obs, discount);
+            self.spare.push(first_obs);
         }
     }
 }
@@ -152,7 +208,7 @@ mod tests {
         let mut buf = ReplayBuffer::new(3, 2);
         for t in 0..5 {
             let x = t as f32 / 10.0;
-            buf.push(&[x, 1.0], t % 10, t as f32, &[x + 0.05, 0.5], t == 4);
+            buf.push(&[x, 1.0], t % 10, t as f32, &[x + 0.05, 0.5], if t == 4 { 0.0 } else { 0.9 });
         }
         assert_eq!(buf.len(), 3);
         let mut batch = Batch::new(64, 2);
@@ -163,7 +219,65 @@ mod tests {
             assert_eq!(batch.actions[k], t as i64);
             assert!((batch.obs[2 * k] - t / 10.0).abs() <= 0.5 / 255.0 + 1e-6);
             assert!((batch.next_obs[2 * k] - (t / 10.0 + 0.05)).abs() <= 0.5 / 255.0 + 1e-6);
-            assert_eq!(batch.terminated[k], if t == 4.0 { 1.0 } else { 0.0 });
+            assert_eq!(batch.discounts[k], if t == 4.0 { 0.0 } else { 0.9 });
         }
+    }
+
+    /// Every stored transition of a 3-step queue, in push order: (obs, action, return, next, discount).
+    fn drain(buf: &ReplayBuffer) -> Vec<(f32, u8, f32, f32, f32)> {
+        (0..buf.len())
+            .map(|i| {
+                (
+                    decode(buf.obs[i]),
+                    buf.actions[i],
+                    buf.rewards[i],
+                    decode(buf.next_obs[i]),
+                    buf.discounts[i],
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn n_step_returns_sum_discounted_rewards_and_stop_at_the_episode_end() {
+        let gamma = 0.5;
+        let mut buf = ReplayBuffer::new(16, 1);
+        let mut q = NStepQueue::new(3, gamma);
+        let obs = |t: usize| t as f32 / 100.0;
+        // Episode 1: 4 steps ending in a collision; rewards 1, 2, 4, 8.
+        for t in 0..4 {
+            q.push(&mut buf, &[obs(t)], t, (1 << t) as f32, &[obs(t + 1)], t == 3, false);
+        }
+        // Episode 2: 2 steps, truncated; rewards 1, 1.
+        for t in 10..12 {
+            q.push(&mut buf, &[obs(t)], t, 1.0, &[obs(t + 1)], false, t == 11);
+        }
+        let got = drain(&buf);
+        let near = |a: f32, b: f32| (a - b).abs() <= 1.0 / 255.0;
+        let want = [
+            (obs(0), 0, 1.0 + 0.5 * 2.0 + 0.25 * 4.0, obs(3), 0.125), // full 3 steps
+            (obs(1), 1, 2.0 + 0.5 * 4.0 + 0.25 * 8.0, obs(4), 0.0),   // reaches the collision
+            (obs(2), 2, 4.0 + 0.5 * 8.0, obs(4), 0.0),
+            (obs(3), 3, 8.0, obs(4), 0.0),
+            (obs(10), 10, 1.0 + 0.5, obs(12), 0.25), // truncated: still bootstraps
+            (obs(11), 11, 1.0, obs(12), 0.5),
+        ];
+        assert_eq!(got.len(), want.len(), "{got:?}");
+        for (g, w) in got.iter().zip(want) {
+            assert!(near(g.0, w.0) && g.1 == w.1 && near(g.3, w.3), "{g:?} vs {w:?}");
+            assert!((g.2 - w.2).abs() < 1e-6 && (g.4 - w.4).abs() < 1e-6, "{g:?} vs {w:?}");
+        }
+    }
+
+    #[test]
+    fn one_step_queue_is_the_plain_transition() {
+        let mut buf = ReplayBuffer::new(4, 1);
+        let mut q = NStepQueue::new(1, 0.9);
+        q.push(&mut buf, &[0.1], 2, 3.0, &[0.2], false, false);
+        q.push(&mut buf, &[0.2], 4, -10.0, &[0.3], true, false);
+        let got = drain(&buf);
+        assert_eq!(got.len(), 2);
+        assert_eq!((got[0].1, got[0].2, got[0].4), (2, 3.0, 0.9));
+        assert_eq!((got[1].1, got[1].2, got[1].4), (4, -10.0, 0.0));
     }
 }

@@ -9,7 +9,8 @@
 //!   [`guided`]: SET_POSITION_TARGET_LOCAL_NED's frames and type masks.
 //! - [`params`]: the parameter table; [`mission`]: mission store and protocol;
 //!   [`telemetry`]: streamed messages and rates; [`geo`]: home and lat/lon ↔ metres;
-//!   [`tlog`]: the telemetry log; [`outbox`]: replies on their way to links.
+//!   [`tlog`]: the telemetry log; [`outbox`]: replies on their way to links;
+//!   [`routing`]: frames passed between links, as ArduPilot routes them.
 
 pub mod autopilot;
 pub mod framing;
@@ -21,6 +22,7 @@ pub mod options;
 pub mod outbox;
 pub mod params;
 pub mod raw;
+pub mod routing;
 pub mod server;
 pub mod telemetry;
 pub mod tlog;

@@ -28,7 +28,7 @@ use mavlink::dialects::ardupilotmega::{
 use tokio::sync::mpsc;
 
 use super::autopilot::{Autopilot, Event, Mode, VehicleView};
-use super::framing::{Sender, encode_message};
+use super::framing::{RawFrame, Sender, encode_message};
 use super::geo::GeoOrigin;
 use super::guided::{GuidedTarget, LocalTarget, MAV_FRAME_LOCAL_NED, Pose, YawTarget, interpret};
 use super::links::{self, LinkEvent, LinkHub};
@@ -36,6 +36,7 @@ use super::mission::Missions;
 use super::outbox::{Destination, LinkId, Origin, Outbox, Payload};
 use super::params::{Id, Limits, Params, Startup};
 use super::raw::{self, CommandRequest, MissionItem, encode_command_ack};
+use super::routing::Router;
 use super::telemetry::{self, Snapshot, Streams};
 use super::tlog::Tlog;
 use crate::render::{TrajectoryPoint, TrajectoryWriter};
@@ -200,6 +201,8 @@ struct Vehicle {
     wall_start: Instant,
     next_flush: Instant,
     scratch: Vec<u8>,
+    router: Router,
+    forward_to: Vec<LinkId>,
 }
 
 fn unix_now_us() -> u64 {
@@ -276,6 +279,8 @@ impl Vehicle {
             wall_start: now,
             next_flush: now,
             scratch: Vec::with_capacity(512),
+            router: Router::new(VEHICLE.system_id, VEHICLE.component_id),
+            forward_to: Vec::new(),
             sim,
         })
     }
@@ -607,6 +612,7 @@ impl Vehicle {
                     println!("sitl: link {id} closed: {}", l.name);
                 }
                 self.missions.link_closed(id);
+                self.router.link_closed(id);
             }
             LinkEvent::Frame { id, frame } => {
                 let stamp = self.unix_us();
@@ -618,6 +624,7 @@ impl Vehicle {
                     system_id: frame.system_id,
                     component_id: frame.component_id,
                 };
+                self.route(from, &frame);
                 self.on_frame(from, &frame);
                 self.flush_outbox();
                 self.send_pending();
@@ -625,7 +632,26 @@ impl Vehicle {
         }
     }
 
-    fn on_frame(&mut self, from: Origin, frame: &super::framing::RawFrame) {
+    /// Passes the frame on to the other links that should see it (a companion's STATUSTEXT and
+    /// HEARTBEAT reach the ground stations), as ArduPilot does.
+    fn route(&mut self, from: Origin, frame: &RawFrame) {
+        self.router.learn(from.link, from.system_id, from.component_id);
+        self.router.forward(
+            from.link,
+            (from.system_id, from.component_id),
+            frame.message_id == HEARTBEAT_ID,
+            frame_target(frame),
+            self.links.keys().copied(),
+            &mut self.forward_to,
+        );
+        for id in &self.forward_to {
+            if let Some(link) = self.links.get_mut(id) {
+                link.pending.extend_from_slice(frame.bytes());
+            }
+        }
+    }
+
+    fn on_frame(&mut self, from: Origin, frame: &RawFrame) {
         match frame.message_id {
             raw::COMMAND_LONG | raw::COMMAND_INT => {
                 if let Some(cmd) = CommandRequest::from_frame(frame)
@@ -1062,6 +1088,27 @@ impl Vehicle {
 fn position(sim: &Simulator) -> [f32; 3] {
     let p = sim.state().position;
     [p.x, p.y, p.z]
+}
+
+/// HEARTBEAT's message id.
+const HEARTBEAT_ID: u32 = 0;
+
+/// The frame's target system and component, `None` for a message without target fields (or one
+/// this build cannot decode, which ArduPilot also treats as a broadcast).
+fn frame_target(frame: &RawFrame) -> Option<(u8, u8)> {
+    match frame.message_id {
+        raw::COMMAND_LONG | raw::COMMAND_INT => {
+            CommandRequest::from_frame(frame).map(|c| (c.target_system, c.target_component))
+        }
+        raw::MISSION_ITEM | raw::MISSION_ITEM_INT => {
+            MissionItem::from_frame(frame).map(|i| (i.target_system, i.target_component))
+        }
+        _ => {
+            let msg = frame.decode()?;
+            let system = mavlink::Message::target_system_id(&msg)?;
+            Some((system, mavlink::Message::target_component_id(&msg).unwrap_or(0)))
+        }
+    }
 }
 
 /// Target ids that mean this vehicle: our own, or 0 (broadcast).
