@@ -8,6 +8,7 @@ use mavlink::dialects::common::{
     MavSeverity, MavState, MavType, PositionTargetTypemask, SET_POSITION_TARGET_LOCAL_NED_DATA,
     STATUSTEXT_DATA,
 };
+use num_traits::FromPrimitive;
 
 /// MAV_COMP_ID_ONBOARD_COMPUTER: the component id a companion computer uses.
 pub const COMPANION_COMPONENT_ID: u8 = 191;
@@ -95,16 +96,8 @@ pub fn message_interval(target: (u8, u8), id: u32, interval_s: f32) -> MavMessag
 
 /// A STATUSTEXT (at most 50 bytes are sent; longer text is cut).
 pub fn statustext(severity: u8, text: &str) -> MavMessage {
-    let severity = match severity {
-        0 => MavSeverity::MAV_SEVERITY_EMERGENCY,
-        1 => MavSeverity::MAV_SEVERITY_ALERT,
-        2 => MavSeverity::MAV_SEVERITY_CRITICAL,
-        3 => MavSeverity::MAV_SEVERITY_ERROR,
-        4 => MavSeverity::MAV_SEVERITY_WARNING,
-        5 => MavSeverity::MAV_SEVERITY_NOTICE,
-        6 => MavSeverity::MAV_SEVERITY_INFO,
-        _ => MavSeverity::MAV_SEVERITY_DEBUG,
-    };
+    // Out-of-range severities read as the least severe, DEBUG.
+    let severity = MavSeverity::from_u8(severity).unwrap_or(MavSeverity::MAV_SEVERITY_DEBUG);
     let mut end = text.len().min(50);
     while !text.is_char_boundary(end) {
         end -= 1;

@@ -83,6 +83,10 @@ pub struct Config {
     /// Episodes per map in a periodic evaluation.
     #[arg(long, default_value_t = Config::default().eval_episodes)]
     pub eval_episodes: usize,
+    /// How many of the first eval maps choose `checkpoint_best` (mean success, then steps); the
+    /// others are only watched. Keep the unseen maps out of it.
+    #[arg(long, default_value_t = Config::default().best_on)]
+    pub best_on: usize,
     /// Seconds of wall time between checkpoints (one is also written at the end).
     #[arg(long, default_value_t = Config::default().checkpoint_every_s)]
     pub checkpoint_every_s: u64,
@@ -104,6 +108,10 @@ pub struct Config {
     /// Clearance of a random spawn from obstacles and walls, m.
     #[arg(long, default_value_t = Config::default().spawn_clearance_m)]
     pub spawn_clearance_m: f32,
+    /// Chance that a training episode flies in a freshly generated random room (sitl::map::generate)
+    /// instead of the training map: obstacle layouts the policy cannot memorise.
+    #[arg(long, default_value_t = Config::default().room_prob)]
+    pub room_prob: f32,
 }
 
 impl Default for Config {
@@ -133,6 +141,7 @@ impl Default for Config {
             hidden: 256,
             eval_every: 20_000,
             eval_episodes: 5,
+            best_on: 1,
             checkpoint_every_s: 180,
             runs_dir: "runs".into(),
             max_steps: task.max_steps,
@@ -140,6 +149,7 @@ impl Default for Config {
             collision_reward: task.collision_reward,
             random_spawn_prob: 0.5,
             spawn_clearance_m: task.spawn_clearance_m,
+            room_prob: task.room_prob,
         }
     }
 }
@@ -227,8 +237,11 @@ impl Config {
         if self.buffer_size < self.batch_size {
             return bad("buffer_size must hold at least one batch");
         }
-        if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.random_spawn_prob) {
-            return bad("gamma and random_spawn_prob must lie in [0, 1]");
+        if ![self.gamma, self.random_spawn_prob, self.room_prob]
+            .iter()
+            .all(|p| (0.0..=1.0).contains(p))
+        {
+            return bad("gamma, random_spawn_prob and room_prob must lie in [0, 1]");
         }
         if self.learning_rate.is_nan()
             || self.learning_rate <= 0.0
@@ -248,6 +261,7 @@ impl Config {
             collision_reward: self.collision_reward,
             random_spawn_prob: self.random_spawn_prob,
             spawn_clearance_m: self.spawn_clearance_m,
+            room_prob: self.room_prob,
         }
     }
 

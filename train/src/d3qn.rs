@@ -368,9 +368,13 @@ pub fn train<E: Env>(
                 )
                 .map_err(io(run_dir))?;
             }
-            // Keep the best policy on the first eval map: greedy Q-learning policies swing.
-            // Chosen on the training map only, so the unseen maps stay unseen.
-            let score = last_eval[0].success_rate + last_eval[0].mean_steps * 1e-6;
+            // Keep the best policy on the first `best_on` eval maps: greedy Q-learning policies
+            // swing. Chosen on the training map (and held-out random rooms) only, so the unseen
+            // maps stay unseen.
+            let judged = &last_eval[..config.best_on.clamp(1, last_eval.len())];
+            let n = judged.len() as f32;
+            let score =
+                judged.iter().map(|p| p.success_rate + p.mean_steps * 1e-6).sum::<f32>() / n;
             if state.best_score.is_none_or(|best| score > best) {
                 state.best_score = Some(score);
                 state.wall_s = wall_before + started.elapsed().as_secs_f64();
@@ -410,14 +414,7 @@ pub fn train<E: Env>(
         // Checkpoint on a wall-clock period.
         if last_checkpoint.elapsed().as_secs() >= config.checkpoint_every_s {
             state.wall_s = wall_before + started.elapsed().as_secs_f64();
-            checkpoint::save(
-                &run_dir.join("checkpoint"),
-                config,
-                &online.valid(),
-                &target,
-                &optimizer,
-                &state,
-            )?;
+            save_run(run_dir, config, &online.valid(), &target, &optimizer, &state)?;
             for f in [&mut logs.episodes, &mut logs.updates, &mut logs.eval] {
                 f.flush().map_err(io(run_dir))?;
             }
@@ -426,14 +423,7 @@ pub fn train<E: Env>(
     }
     bar.finish();
     state.wall_s = wall_before + started.elapsed().as_secs_f64();
-    checkpoint::save(
-        &run_dir.join("checkpoint"),
-        config,
-        &online.valid(),
-        &target,
-        &optimizer,
-        &state,
-    )?;
+    save_run(run_dir, config, &online.valid(), &target, &optimizer, &state)?;
     Ok(Summary {
         run_dir: run_dir.to_path_buf(),
         global_step: state.global_step,
@@ -442,6 +432,18 @@ pub fn train<E: Env>(
         wall_s: state.wall_s,
         last_eval,
     })
+}
+
+/// Writes the run's resumable checkpoint, `run_dir/checkpoint`.
+fn save_run(
+    run_dir: &Path,
+    config: &Config,
+    online: &QNet,
+    target: &QNet,
+    optimizer: &ModuleOptimizer,
+    state: &RunState,
+) -> Result<(), TrainError> {
+    Ok(checkpoint::save(&run_dir.join("checkpoint"), config, online, target, optimizer, state)?)
 }
 
 /// One gradient step on one minibatch; returns the new online network, the loss and the mean

@@ -15,6 +15,7 @@ use depthnav_contract::{
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use sitl::map::generate::{RoomConfig, random_room};
 use sitl::sim::{SimConfig, Simulator};
 use sitl::vehicle::Setpoint;
 use sitl::world::World;
@@ -78,6 +79,9 @@ pub struct TaskConfig {
     pub random_spawn_prob: f32,
     /// Clearance a random spawn keeps from obstacles and walls, m.
     pub spawn_clearance_m: f32,
+    /// Chance that an episode flies in a freshly generated random room
+    /// ([`sitl::map::generate`]) instead of the environment's own map (0 = paper).
+    pub room_prob: f32,
 }
 
 impl Default for TaskConfig {
@@ -88,6 +92,7 @@ impl Default for TaskConfig {
             collision_reward: -10.0,
             random_spawn_prob: 0.0,
             spawn_clearance_m: 1.0,
+            room_prob: 0.0,
         }
     }
 }
@@ -125,6 +130,9 @@ pub enum EnvError {
 pub struct NavEnv {
     sim: Simulator,
     world: Arc<World>,
+    /// The map the environment was made for; `world` differs while an episode flies a random room.
+    home_world: Arc<World>,
+    rooms_made: u64,
     task: TaskConfig,
     stack: FrameStack,
     stats: EpisodeStats,
@@ -156,6 +164,8 @@ impl NavEnv {
         let sim = Simulator::new(world.clone(), config, seed);
         Ok(Self {
             sim,
+            home_world: world.clone(),
+            rooms_made: 0,
             world,
             task,
             stack: FrameStack::new(spec),
@@ -200,6 +210,13 @@ impl NavEnv {
         self.observe(obs);
     }
 
+    /// Moves the environment to another world (a new simulator on it, same settings).
+    fn fly_in(&mut self, world: Arc<World>) {
+        self.altitude_m = world.map().spawn.altitude;
+        self.sim = Simulator::new(world.clone(), self.sim.config().clone(), 0);
+        self.world = world;
+    }
+
     fn observe(&mut self, obs: &mut [f32]) {
         let frame = self.sim.depth_frame();
         // The camera size was checked against the spec in `new`.
@@ -237,6 +254,13 @@ impl Env for NavEnv {
     }
 
     fn reset(&mut self, rng: &mut ChaCha8Rng, obs: &mut [f32]) {
+        if self.task.room_prob > 0.0 && rng.random::<f32>() < self.task.room_prob {
+            let room = random_room(rng, &RoomConfig::default(), &self.rooms_made.to_string());
+            self.rooms_made += 1;
+            self.fly_in(Arc::new(World::from_map(room)));
+        } else if !Arc::ptr_eq(&self.world, &self.home_world) {
+            self.fly_in(self.home_world.clone());
+        }
         let position = if self.task.random_spawn_prob > 0.0
             && rng.random::<f32>() < self.task.random_spawn_prob
         {
@@ -302,5 +326,31 @@ mod tests {
             "1.5 m is the high-speed zone"
         );
         assert_eq!(reward(&task, &straight, 3.0, true), -10.0);
+    }
+
+    #[test]
+    fn random_rooms_replace_the_map_for_an_episode_and_the_map_comes_back() {
+        use rand::SeedableRng;
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/train.toml");
+        let home = Arc::new(World::load(std::path::Path::new(path)).expect("training map"));
+        let spec = ObservationSpec::DEFAULT;
+        let mut obs = vec![0.0; spec.observation_len()];
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let rooms = TaskConfig { room_prob: 1.0, ..TaskConfig::default() };
+        let mut env = NavEnv::new(home.clone(), rooms, spec, 1).expect("env");
+        let mut names = std::collections::HashSet::new();
+        for _ in 0..5 {
+            env.reset(&mut rng, &mut obs);
+            names.insert(env.world().map().name.clone());
+            assert!(env.world().map().name.starts_with("room-"));
+            for _ in 0..10 {
+                env.step(2, &mut obs);
+            }
+            assert!(obs.iter().all(|x| (0.0..=1.0).contains(x)));
+        }
+        assert_eq!(names.len(), 5, "a new room every episode: {names:?}");
+        env.task.room_prob = 0.0;
+        env.reset(&mut rng, &mut obs);
+        assert!(Arc::ptr_eq(env.world(), &home), "back on the training map");
     }
 }

@@ -141,7 +141,17 @@ fn main() -> ExitCode {
 
 type AnyError = Box<dyn std::error::Error>;
 
+/// A map file, or `room:SEED`: the random training room of that seed (`sitl::map::generate`),
+/// for evaluating on layouts that are neither the training map nor an unseen map.
 fn load_world(path: &Path) -> Result<Arc<World>, AnyError> {
+    if let Some(seed) = path.to_str().and_then(|p| p.strip_prefix("room:")) {
+        let seed: u64 =
+            seed.parse().map_err(|_| format!("{}: room:SEED needs a number", path.display()))?;
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+        let room =
+            sitl::map::generate::random_room(&mut rng, &Default::default(), &seed.to_string());
+        return Ok(Arc::new(World::from_map(room)));
+    }
     Ok(Arc::new(World::load(path).map_err(|e| format!("{}: {e}", path.display()))?))
 }
 
@@ -151,7 +161,8 @@ fn make_envs(config: &Config) -> Result<(Vec<NavEnv>, Vec<NavEnv>), AnyError> {
     let envs = (0..config.num_envs)
         .map(|i| NavEnv::new(world.clone(), config.task(), spec, config.seed + i as u64))
         .collect::<Result<Vec<_>, _>>()?;
-    let eval_task = train::env::TaskConfig { random_spawn_prob: 0.0, ..config.task() };
+    let eval_task =
+        train::env::TaskConfig { random_spawn_prob: 0.0, room_prob: 0.0, ..config.task() };
     let eval_envs = config
         .eval_maps
         .iter()

@@ -4,7 +4,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{CommandFactory, Parser, Subcommand};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use sitl::map::Map;
+use sitl::map::generate::{RoomConfig, random_room};
 use sitl::render::{Trajectory, read_trajectories, render_map};
 
 /// depthnav's simulator.
@@ -28,7 +31,11 @@ enum Command {
 #[derive(Debug, clap::Args)]
 struct RenderMapArgs {
     /// The map file (TOML, see maps/README.md).
-    map: PathBuf,
+    #[arg(required_unless_present = "room")]
+    map: Option<PathBuf>,
+    /// Draw the random training room of this seed instead of a map file (`sitl::map::generate`).
+    #[arg(long, conflicts_with = "map")]
+    room: Option<u64>,
     /// The PNG to write.
     #[arg(short, long)]
     out: PathBuf,
@@ -61,7 +68,14 @@ fn main() -> ExitCode {
 }
 
 fn render(args: &RenderMapArgs) -> Result<(), String> {
-    let map = Map::load(&args.map).map_err(|e| e.to_string())?;
+    let map = match (&args.map, args.room) {
+        (_, Some(seed)) => {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            random_room(&mut rng, &RoomConfig::default(), &seed.to_string())
+        }
+        (Some(path), None) => Map::load(path).map_err(|e| e.to_string())?,
+        (None, None) => return Err("a map file or --room SEED is needed".into()),
+    };
     let mut trajectories: Vec<Trajectory> = Vec::new();
     for csv in &args.trajectories {
         trajectories.extend(read_trajectories(csv).map_err(|e| e.to_string())?);

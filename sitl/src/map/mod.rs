@@ -1,5 +1,7 @@
-//! Map files: the TOML format, its parser and validator, and the in-memory map.
+//! Map files: the TOML format, its parser and validator, and the in-memory map; random rooms for
+//! training ([`generate`]).
 
+pub mod generate;
 pub mod model;
 pub mod parse;
 pub mod prism;

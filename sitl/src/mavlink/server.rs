@@ -25,6 +25,7 @@ use mavlink::dialects::ardupilotmega::{
     FILE_TRANSFER_PROTOCOL_DATA, MESSAGE_INTERVAL_DATA, MISSION_ITEM_REACHED_DATA, MavMessage,
     MavModeFlag, MavParamType, MavSeverity, PARAM_VALUE_DATA, STATUSTEXT_DATA, TIMESYNC_DATA,
 };
+use num_traits::FromPrimitive;
 use tokio::sync::mpsc;
 
 use super::autopilot::{Autopilot, Event, Mode, VehicleView};
@@ -760,7 +761,6 @@ impl Vehicle {
                 self.ack(from, CMD_DO_SET_MODE, result);
             }
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) => {
-                let view = self.view();
                 let target = LocalTarget {
                     frame: m.coordinate_frame as u8,
                     type_mask: m.type_mask.bits(),
@@ -770,14 +770,10 @@ impl Vehicle {
                     yaw: m.yaw,
                     yaw_rate: m.yaw_rate,
                 };
-                let pose = Pose { position: view.position, yaw: view.yaw };
-                let interpreted = interpret(&target, pose, self.autopilot.home());
-                self.autopilot.guided_target(interpreted, &view);
-                self.forward_events();
+                self.set_guided_target(&target);
             }
             MavMessage::SET_POSITION_TARGET_GLOBAL_INT(m) => {
                 // Global targets are local ones relative to home: lat/lon to metres, altitude to z.
-                let view = self.view();
                 let frame = m.coordinate_frame as u8;
                 let geo = *self.autopilot.geo();
                 let [east, north] = geo.to_local(m.lat_int, m.lon_int);
@@ -799,10 +795,7 @@ impl Vehicle {
                     yaw: m.yaw,
                     yaw_rate: m.yaw_rate,
                 };
-                let pose = Pose { position: view.position, yaw: view.yaw };
-                let interpreted = interpret(&target, pose, self.autopilot.home());
-                self.autopilot.guided_target(interpreted, &view);
-                self.forward_events();
+                self.set_guided_target(&target);
             }
             MavMessage::PARAM_REQUEST_LIST(_) => {
                 for i in 0..self.params.count() {
@@ -892,6 +885,15 @@ impl Vehicle {
             }
             _ => {}
         }
+    }
+
+    /// A SET_POSITION_TARGET_* message, in the local form, for the GUIDED controller.
+    fn set_guided_target(&mut self, target: &LocalTarget) {
+        let view = self.view();
+        let pose = Pose { position: view.position, yaw: view.yaw };
+        let interpreted = interpret(target, pose, self.autopilot.home());
+        self.autopilot.guided_target(interpreted, &view);
+        self.forward_events();
     }
 
     fn param_value(&mut self, to: Destination, index: usize) {
@@ -1118,16 +1120,8 @@ fn addressed_to_us(system: u8, component: u8) -> bool {
 }
 
 fn num_severity(s: u8) -> MavSeverity {
-    match s {
-        0 => MavSeverity::MAV_SEVERITY_EMERGENCY,
-        1 => MavSeverity::MAV_SEVERITY_ALERT,
-        2 => MavSeverity::MAV_SEVERITY_CRITICAL,
-        3 => MavSeverity::MAV_SEVERITY_ERROR,
-        4 => MavSeverity::MAV_SEVERITY_WARNING,
-        5 => MavSeverity::MAV_SEVERITY_NOTICE,
-        6 => MavSeverity::MAV_SEVERITY_INFO,
-        _ => MavSeverity::MAV_SEVERITY_DEBUG,
-    }
+    // Out-of-range severities read as the least severe, DEBUG.
+    MavSeverity::from_u8(s).unwrap_or(MavSeverity::MAV_SEVERITY_DEBUG)
 }
 
 /// MAVFTP: every request is refused (NAK, "file not found" for opens), so MAVProxy falls back to

@@ -1,0 +1,295 @@
+//! Random rooms: maps laid out by a seeded generator, for training a policy that has to fly rooms
+//! it has never seen (the unseen maps a, b and c are never generated, only their kinds of
+//! obstacle: cylinders, walls, pillars and people, loose or in rows, and corridors).
+//!
+//! Every room is a valid map (the rules a map file follows, [`Map::validate`]) with the spawn at
+//! its centre, a clear disc around it, and at least [`MIN_GAP_M`] between neighbouring obstacles
+//! except the two walls of a corridor, so that there is always a way on that the vehicle fits.
+
+use rand::{Rng, RngExt};
+
+use super::model::{Arena, Map, Obstacle, ObstacleShape, Spawn};
+
+/// Least free distance between two obstacles (not counting a corridor's own walls), m: the
+/// vehicle (0.6 m across) passes with room to spare.
+pub const MIN_GAP_M: f32 = 1.0;
+
+/// The ranges rooms are drawn from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RoomConfig {
+    /// Arena side lengths, m (each side drawn separately).
+    pub size_m: [f32; 2],
+    /// Obstacles per square metre of arena.
+    pub density: [f32; 2],
+    /// Radius of the clear disc around the spawn point at the centre, m.
+    pub spawn_clear_m: f32,
+    /// Flight altitude, m.
+    pub altitude_m: f32,
+    /// Ceiling height, m.
+    pub ceiling_m: f32,
+}
+
+impl Default for RoomConfig {
+    fn default() -> Self {
+        Self {
+            size_m: [14.0, 24.0],
+            density: [0.03, 0.09],
+            spawn_clear_m: 1.5,
+            altitude_m: 1.5,
+            ceiling_m: 3.0,
+        }
+    }
+}
+
+/// A conservative outline of an obstacle seen from above: discs that cover it.
+fn cover(shape: &ObstacleShape) -> Vec<([f32; 2], f32)> {
+    match *shape {
+        ObstacleShape::Cylinder { center, radius, .. } => vec![(center, radius)],
+        ObstacleShape::Person { position, .. } => {
+            vec![(position, super::prism::PERSON_BODY_RADIUS)]
+        }
+        ObstacleShape::Pillar { center, size, .. } => {
+            vec![(center, 0.5 * size[0].hypot(size[1]))]
+        }
+        ObstacleShape::Wall { from, to, thickness, .. } => {
+            let length = (to[0] - from[0]).hypot(to[1] - from[1]);
+            let n = (length / thickness.max(0.1)).ceil() as usize + 1;
+            (0..n)
+                .map(|i| {
+                    let t = i as f32 / (n - 1).max(1) as f32;
+                    let p = [from[0] + t * (to[0] - from[0]), from[1] + t * (to[1] - from[1])];
+                    (p, 0.5 * thickness + 0.5 * length / (n - 1).max(1) as f32)
+                })
+                .collect()
+        }
+    }
+}
+
+/// Least gap between two covers, m (negative when they overlap).
+fn gap(a: &[([f32; 2], f32)], b: &[([f32; 2], f32)]) -> f32 {
+    let mut least = f32::INFINITY;
+    for (pa, ra) in a {
+        for (pb, rb) in b {
+            least = least.min((pa[0] - pb[0]).hypot(pa[1] - pb[1]) - ra - rb);
+        }
+    }
+    least
+}
+
+/// A point at least `margin` inside the arena of half-sizes `half`.
+fn random_point(rng: &mut impl Rng, half: [f32; 2], margin: f32) -> [f32; 2] {
+    [
+        rng.random_range(-half[0] + margin..half[0] - margin),
+        rng.random_range(-half[1] + margin..half[1] - margin),
+    ]
+}
+
+/// One obstacle shape of a random kind somewhere in the arena (not yet checked for room).
+fn random_shape(rng: &mut impl Rng, half: [f32; 2], ceiling: f32) -> ObstacleShape {
+    let point = |rng: &mut _, margin| random_point(rng, half, margin);
+    match rng.random_range(0..100) {
+        0..35 => {
+            let radius = rng.random_range(0.15..0.6);
+            ObstacleShape::Cylinder { center: point(rng, radius), radius, height: ceiling }
+        }
+        35..60 => ObstacleShape::Person {
+            position: point(rng, 0.3),
+            // Children to tall adults: at 1.5 m the camera may see a head, a body or both.
+            height: rng.random_range(1.1..1.95),
+        },
+        60..80 => {
+            let size: [f32; 2] = [rng.random_range(0.3..1.3), rng.random_range(0.3..1.3)];
+            let reach = 0.5 * size[0].hypot(size[1]);
+            ObstacleShape::Pillar {
+                center: point(rng, reach),
+                size,
+                yaw: rng.random_range(0.0..std::f32::consts::PI),
+                height: ceiling,
+            }
+        }
+        _ => {
+            let length = rng.random_range(1.0..5.0);
+            let from = point(rng, 0.2);
+            let angle = rng.random_range(0.0..std::f32::consts::TAU);
+            let to = [
+                (from[0] + length * angle.cos()).clamp(-half[0] + 0.1, half[0] - 0.1),
+                (from[1] + length * angle.sin()).clamp(-half[1] + 0.1, half[1] - 0.1),
+            ];
+            ObstacleShape::Wall { from, to, thickness: rng.random_range(0.1..0.3), height: ceiling }
+        }
+    }
+}
+
+/// A corridor: two parallel walls 2.4–3 m apart, 4–9 m long, somewhere in the room.
+fn random_corridor(rng: &mut impl Rng, half: [f32; 2], ceiling: f32) -> [ObstacleShape; 2] {
+    let length = rng.random_range(4.0..9.0f32).min(2.0 * half[0].min(half[1]) - 1.0);
+    let width = rng.random_range(2.4..3.0);
+    let along_x = rng.random::<bool>();
+    let (l, w) = if along_x { (half[0], half[1]) } else { (half[1], half[0]) };
+    let start = rng.random_range(-l + 0.5..(l - 0.5 - length).max(-l + 0.6));
+    let side = rng.random_range(-w + 1.0..(w - 1.0 - width).max(-w + 1.1));
+    let wall = |offset: f32| {
+        let (from, to) = if along_x {
+            ([start, side + offset], [start + length, side + offset])
+        } else {
+            ([side + offset, start], [side + offset, start + length])
+        };
+        ObstacleShape::Wall { from, to, thickness: 0.15, height: ceiling }
+    };
+    [wall(0.0), wall(width)]
+}
+
+/// A room drawn from `config` with `rng`; its name says which (`room-NAME`).
+pub fn random_room(rng: &mut impl Rng, config: &RoomConfig, name: &str) -> Map {
+    // Sizes to the decimetre, as a person would write them.
+    let mut side = || (rng.random_range(config.size_m[0]..=config.size_m[1]) * 10.0).round() / 10.0;
+    let size = [side(), side()];
+    let half = [size[0] / 2.0, size[1] / 2.0];
+    let ceiling = config.ceiling_m;
+    let mut map = Map {
+        name: format!("room-{name}"),
+        arena: Arena { size_x: size[0], size_y: size[1], ceiling },
+        spawn: Spawn { position: [0.0, 0.0], altitude: config.altitude_m, yaw: None },
+        obstacles: Vec::new(),
+    };
+    let target = (size[0] * size[1] * rng.random_range(config.density[0]..=config.density[1]))
+        .round() as usize;
+    let spawn_disc = [([0.0f32, 0.0f32], config.spawn_clear_m)];
+    let mut covers: Vec<Vec<([f32; 2], f32)>> = Vec::new();
+    let add = |map: &mut Map, shapes: &[ObstacleShape], covers: &mut Vec<_>| -> bool {
+        let new: Vec<Vec<_>> = shapes.iter().map(cover).collect();
+        let fits = new.iter().all(|c| {
+            gap(c, &spawn_disc) >= 0.0 && covers.iter().all(|o: &Vec<_>| gap(c, o) >= MIN_GAP_M)
+        });
+        if !fits {
+            return false;
+        }
+        let before = map.obstacles.len();
+        for shape in shapes {
+            let kind = match shape {
+                ObstacleShape::Cylinder { .. } => "cylinder",
+                ObstacleShape::Wall { .. } => "wall",
+                ObstacleShape::Pillar { .. } => "pillar",
+                ObstacleShape::Person { .. } => "person",
+            };
+            let name = format!("{kind}-{}", map.obstacles.len() + 1);
+            map.obstacles.push(Obstacle { name, shape: *shape, line: 0 });
+        }
+        if map.validate().is_err() {
+            map.obstacles.truncate(before);
+            return false;
+        }
+        covers.extend(new);
+        true
+    };
+    // Half of the rooms have a corridor, as map c does.
+    if rng.random::<bool>() {
+        for _ in 0..20 {
+            if add(&mut map, &random_corridor(rng, half, ceiling), &mut covers) {
+                break;
+            }
+        }
+    }
+    let mut tries = 0;
+    while map.obstacles.len() < target && tries < 40 * target.max(1) {
+        tries += 1;
+        let shape = random_shape(rng, half, ceiling);
+        add(&mut map, &[shape], &mut covers);
+    }
+    map
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn rooms_are_valid_varied_and_reproducible() {
+        let config = RoomConfig::default();
+        let mut kinds = [0usize; 4];
+        let mut corridors = 0;
+        for seed in 0..50 {
+            let room = random_room(&mut ChaCha8Rng::seed_from_u64(seed), &config, "t");
+            room.validate().unwrap_or_else(|e| panic!("room {seed}: {e}"));
+            let area = room.arena.size_x * room.arena.size_y;
+            let n = room.obstacles.len() as f32;
+            assert!(n >= 0.5 * config.density[0] * area, "room {seed}: only {n} obstacles");
+            for o in &room.obstacles {
+                let i = match o.shape {
+                    ObstacleShape::Cylinder { .. } => 0,
+                    ObstacleShape::Wall { .. } => 1,
+                    ObstacleShape::Pillar { .. } => 2,
+                    ObstacleShape::Person { .. } => 3,
+                };
+                kinds[i] += 1;
+                // The spawn disc is clear.
+                for prism in o.shape.prisms() {
+                    assert!(
+                        prism.footprint.signed_distance([0.0, 0.0]) >= config.spawn_clear_m - 1e-3
+                    );
+                }
+            }
+            let walls =
+                room.obstacles.iter().filter(|o| matches!(o.shape, ObstacleShape::Wall { .. }));
+            corridors += (walls.count() >= 2) as usize;
+            let again = random_room(&mut ChaCha8Rng::seed_from_u64(seed), &config, "t");
+            assert_eq!(room, again, "room {seed} is not reproducible");
+        }
+        assert!(kinds.iter().all(|&k| k >= 20), "every kind appears: {kinds:?}");
+        assert!(corridors >= 10, "{corridors} rooms with two or more walls");
+    }
+
+    #[test]
+    fn neighbours_keep_the_minimum_gap() {
+        for seed in 0..10 {
+            let room =
+                random_room(&mut ChaCha8Rng::seed_from_u64(seed), &RoomConfig::default(), "t");
+            // Measured on the exact footprints: points on one outline, distance to the other.
+            for (i, a) in room.obstacles.iter().enumerate() {
+                for b in &room.obstacles[i + 1..] {
+                    let (pa, pb) = (a.shape.prisms(), b.shape.prisms());
+                    let exact = pa
+                        .iter()
+                        .flat_map(|p| outline(&p.footprint))
+                        .map(|q| {
+                            pb.iter()
+                                .map(|p| p.footprint.signed_distance(q))
+                                .fold(f32::INFINITY, f32::min)
+                        })
+                        .fold(f32::INFINITY, f32::min);
+                    assert!(
+                        exact >= MIN_GAP_M - 0.05,
+                        "room {seed}, {} and {}: {exact:.2} m",
+                        a.name,
+                        b.name
+                    );
+                }
+            }
+        }
+    }
+
+    /// Points on a footprint's outline.
+    fn outline(f: &super::super::prism::Footprint) -> Vec<[f32; 2]> {
+        use super::super::prism::Footprint;
+        (0..64)
+            .map(|k| {
+                let t = k as f32 / 64.0 * std::f32::consts::TAU;
+                match *f {
+                    Footprint::Circle { center, radius } => {
+                        [center[0] + radius * t.cos(), center[1] + radius * t.sin()]
+                    }
+                    Footprint::Rect { center, half, yaw } => {
+                        // Walk the rectangle's edge by its parametric angle.
+                        let (c, s) = (t.cos(), t.sin());
+                        let scale = 1.0 / (c.abs() / half[0]).max(s.abs() / half[1]);
+                        let (lx, ly) = (c * scale, s * scale);
+                        let (sy, cy) = yaw.sin_cos();
+                        [center[0] + cy * lx - sy * ly, center[1] + sy * lx + cy * ly]
+                    }
+                }
+            })
+            .collect()
+    }
+}
