@@ -7,6 +7,7 @@
 //! `v_x` and `yaw_rate` are the commanded action's, as in the paper where the reward scores the
 //! choice of action.
 
+use std::path::Path;
 use std::sync::Arc;
 
 use depthnav_contract::{
@@ -95,6 +96,19 @@ impl Default for TaskConfig {
             room_prob: 0.0,
         }
     }
+}
+
+/// The world of a map file, or of `room:SEED`: the random training room of that seed
+/// ([`random_room`]), for evaluating on layouts that are neither the training map nor an unseen map.
+pub fn load_world(path: &Path) -> Result<World, String> {
+    if let Some(seed) = path.to_str().and_then(|p| p.strip_prefix("room:")) {
+        let seed: u64 =
+            seed.parse().map_err(|_| format!("{}: room:SEED needs a number", path.display()))?;
+        let mut rng = <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+        let room = random_room(&mut rng, &RoomConfig::default(), &seed.to_string());
+        return Ok(World::from_map(room));
+    }
+    World::load(path).map_err(|e| e.to_string())
 }
 
 /// The paper's reward for taking `action` and ending `nearest_m` from the nearest obstacle.

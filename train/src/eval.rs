@@ -13,9 +13,8 @@ use depthnav_contract::action::argmax;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use sitl::world::World;
 
-use crate::env::{Env, EnvError, NavEnv, TaskConfig};
+use crate::env::{Env, EnvError, NavEnv, TaskConfig, load_world};
 use crate::onnx::{Policy, PolicyError};
 
 /// One trial.
@@ -88,7 +87,7 @@ pub fn evaluate_map(
     max_steps: usize,
     seed: u64,
 ) -> Result<MapResult, EvalError> {
-    let world = World::load(map_path).map_err(|e| EvalError::Map(e.to_string()))?;
+    let world = load_world(map_path).map_err(EvalError::Map)?;
     let world = Arc::new(world);
     let spec: ObservationSpec = *policy.spec();
     let task = TaskConfig { max_steps, random_spawn_prob: 0.0, ..TaskConfig::default() };
@@ -184,7 +183,7 @@ pub fn table(results: &[MapResult]) -> String {
 /// One top-down PNG of the map at `map_path` with every trial's path, as the paper's Fig. 5
 /// (drawn by the simulator's renderer, which marks the trials that collided).
 pub fn draw_trajectories(map_path: &Path, result: &MapResult, out: &Path) -> Result<(), EvalError> {
-    let world = World::load(map_path).map_err(|e| EvalError::Map(e.to_string()))?;
+    let world = load_world(map_path).map_err(EvalError::Map)?;
     let trajectories: Vec<sitl::render::Trajectory> = result
         .trials
         .iter()

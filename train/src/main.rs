@@ -141,18 +141,8 @@ fn main() -> ExitCode {
 
 type AnyError = Box<dyn std::error::Error>;
 
-/// A map file, or `room:SEED`: the random training room of that seed (`sitl::map::generate`),
-/// for evaluating on layouts that are neither the training map nor an unseen map.
 fn load_world(path: &Path) -> Result<Arc<World>, AnyError> {
-    if let Some(seed) = path.to_str().and_then(|p| p.strip_prefix("room:")) {
-        let seed: u64 =
-            seed.parse().map_err(|_| format!("{}: room:SEED needs a number", path.display()))?;
-        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
-        let room =
-            sitl::map::generate::random_room(&mut rng, &Default::default(), &seed.to_string());
-        return Ok(Arc::new(World::from_map(room)));
-    }
-    Ok(Arc::new(World::load(path).map_err(|e| format!("{}: {e}", path.display()))?))
+    Ok(Arc::new(train::env::load_world(path).map_err(|e| format!("{}: {e}", path.display()))?))
 }
 
 fn make_envs(config: &Config) -> Result<(Vec<NavEnv>, Vec<NavEnv>), AnyError> {
@@ -320,8 +310,8 @@ fn evaluate(
     let mut results = Vec::new();
     for map in maps {
         let r = eval::evaluate_map(&policy, map, trials, max_steps, seed)?;
-        let png =
-            out.join(format!("{}.png", map.file_stem().and_then(|s| s.to_str()).unwrap_or("map")));
+        // Named after the map (`room-7` for `room:7`), a name safe in any file system.
+        let png = out.join(format!("{}.png", r.name));
         eval::draw_trajectories(map, &r, &png)?;
         println!(
             "{}: {}/{} complete, {:.0} average steps -> {}",

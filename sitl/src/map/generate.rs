@@ -3,16 +3,17 @@
 //! obstacle: cylinders, walls, pillars and people, loose or in rows, and corridors).
 //!
 //! Every room is a valid map (the rules a map file follows, [`Map::validate`]) with the spawn at
-//! its centre, a clear disc around it, and at least [`MIN_GAP_M`] between neighbouring obstacles
-//! except the two walls of a corridor, so that there is always a way on that the vehicle fits.
+//! its centre, a clear disc around it, and at least [`MIN_GAP_M`] between any two obstacles and
+//! between an obstacle and the boundary walls (maps/README.md's rule for the shipped maps), so
+//! there is no slot the body can fly into but not through.
 
 use rand::{Rng, RngExt};
 
 use super::model::{Arena, Map, Obstacle, ObstacleShape, Spawn};
 
-/// Least free distance between two obstacles (not counting a corridor's own walls), m: the
-/// vehicle (0.6 m across) passes with room to spare.
-pub const MIN_GAP_M: f32 = 1.0;
+/// Least free distance between two obstacles, or an obstacle and a boundary wall, m: the vehicle
+/// (0.6 m across) passes with room to spare.
+pub const MIN_GAP_M: f32 = 1.2;
 
 /// The ranges rooms are drawn from.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -126,8 +127,9 @@ fn random_corridor(rng: &mut impl Rng, half: [f32; 2], ceiling: f32) -> [Obstacl
     let width = rng.random_range(2.4..3.0);
     let along_x = rng.random::<bool>();
     let (l, w) = if along_x { (half[0], half[1]) } else { (half[1], half[0]) };
-    let start = rng.random_range(-l + 0.5..(l - 0.5 - length).max(-l + 0.6));
-    let side = rng.random_range(-w + 1.0..(w - 1.0 - width).max(-w + 1.1));
+    let m = MIN_GAP_M + 0.2;
+    let start = rng.random_range(-l + m..(l - m - length).max(-l + m + 0.1));
+    let side = rng.random_range(-w + m..(w - m - width).max(-w + m + 0.1));
     let wall = |offset: f32| {
         let (from, to) = if along_x {
             ([start, side + offset], [start + length, side + offset])
@@ -158,8 +160,13 @@ pub fn random_room(rng: &mut impl Rng, config: &RoomConfig, name: &str) -> Map {
     let mut covers: Vec<Vec<([f32; 2], f32)>> = Vec::new();
     let add = |map: &mut Map, shapes: &[ObstacleShape], covers: &mut Vec<_>| -> bool {
         let new: Vec<Vec<_>> = shapes.iter().map(cover).collect();
+        let clear_of_boundary = |c: &Vec<([f32; 2], f32)>| {
+            c.iter().all(|(p, r)| (half[0] - p[0].abs()).min(half[1] - p[1].abs()) - r >= MIN_GAP_M)
+        };
         let fits = new.iter().all(|c| {
-            gap(c, &spawn_disc) >= 0.0 && covers.iter().all(|o: &Vec<_>| gap(c, o) >= MIN_GAP_M)
+            gap(c, &spawn_disc) >= 0.0
+                && clear_of_boundary(c)
+                && covers.iter().all(|o: &Vec<_>| gap(c, o) >= MIN_GAP_M)
         });
         if !fits {
             return false;
@@ -264,6 +271,16 @@ mod tests {
                         "room {seed}, {} and {}: {exact:.2} m",
                         a.name,
                         b.name
+                    );
+                }
+                // And from the boundary walls.
+                let (hx, hy) = (room.arena.size_x / 2.0, room.arena.size_y / 2.0);
+                for q in a.shape.prisms().iter().flat_map(|p| outline(&p.footprint)) {
+                    let to_wall = (hx - q[0].abs()).min(hy - q[1].abs());
+                    assert!(
+                        to_wall >= MIN_GAP_M - 0.05,
+                        "room {seed}, {}: {to_wall:.2} m from a wall",
+                        a.name
                     );
                 }
             }
