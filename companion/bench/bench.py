@@ -26,10 +26,11 @@ import onnxruntime as ort
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "scripts"))
+from fly import cargo_binary  # noqa: E402
 from test_companion_link import (  # noqa: E402
     DepthCamera,
     FakeAutopilot,
-    cargo_binary,
     free_port,
     make_fixture_models,
     stop_process,
@@ -131,7 +132,7 @@ def main() -> None:
     inputs_file = work / "inputs.f32"
     inputs.astype("<f4").tofile(inputs_file)
 
-    bench = cargo_binary("companion-bench", "companion", release=True)
+    bench = cargo_binary("companion", "companion-bench", release=True)
     companion = cargo_binary("companion", "companion", release=True)
     tract = json.loads(subprocess.run(
         [str(bench), "--model", str(model), "--inputs", str(inputs_file), "--iters", str(args.iters)],

@@ -287,6 +287,19 @@ mod tests {
     use super::*;
 
     #[test]
+    fn shipped_configs_parse_and_validate() {
+        let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs"));
+        let mut n = 0;
+        for entry in std::fs::read_dir(dir).expect("train/configs") {
+            let path = entry.expect("entry").path();
+            let config = Config::from_toml_file(&path).unwrap_or_else(|e| panic!("{e}"));
+            assert!(config.best_on >= 1 && config.n_step >= 1, "{}", path.display());
+            n += 1;
+        }
+        assert!(n >= 2, "{n} configs");
+    }
+
+    #[test]
     fn epsilon_falls_linearly_then_stays() {
         let c = Config {
             total_steps: 1000,
