@@ -6,11 +6,11 @@ than the wall); assertions about the vehicle use simulated time (`time_boot_ms`)
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import socket
 import subprocess
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -20,31 +20,19 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "scripts"))
+import fly  # noqa: E402  (the one cargo_binary and free_port)
+
 MAP_A = ROOT / "maps" / "map_a.toml"
 mavlink = mavutil.mavlink
 
-GCS_SYSTEM = 255
-GCS_COMPONENT = 190  # MAV_COMP_ID_MISSIONPLANNER
+GCS_SYSTEM, GCS_COMPONENT = fly.GCS_SYSTEM, fly.GCS_COMPONENT  # 190: MAV_COMP_ID_MISSIONPLANNER
+free_port = fly.free_port
 
 
 def sitl_binary() -> Path:
     """The `sitl` binary: $SITL_BIN, or built now with cargo (debug profile, dependencies optimised)."""
-    if os.environ.get("SITL_BIN"):
-        return Path(os.environ["SITL_BIN"])
-    cmd = ["cargo", "build", "-q", "-p", "sitl", "--bin", "sitl", "--message-format=json"]
-    out = subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True).stdout
-    for line in out.splitlines():
-        msg = json.loads(line)
-        if msg.get("reason") == "compiler-artifact" and msg.get("executable") and msg["target"]["name"] == "sitl":
-            return Path(msg["executable"])
-    raise RuntimeError("cargo did not report the sitl executable")
-
-
-def free_port(kind: int = socket.SOCK_STREAM) -> int:
-    """A port the OS says is free now (TCP or UDP)."""
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    return fly.cargo_binary("sitl", "sitl", release=False)
 
 
 @dataclass
