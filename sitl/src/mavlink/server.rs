@@ -625,8 +625,16 @@ impl Vehicle {
                     system_id: frame.system_id,
                     component_id: frame.component_id,
                 };
-                self.route(from, &frame);
-                self.on_frame(from, &frame);
+                // Decoded once, for the routing and for us (None: a message this build lacks).
+                let msg = match frame.message_id {
+                    raw::COMMAND_LONG
+                    | raw::COMMAND_INT
+                    | raw::MISSION_ITEM
+                    | raw::MISSION_ITEM_INT => None,
+                    _ => frame.decode(),
+                };
+                self.route(from, &frame, msg.as_ref());
+                self.on_frame(from, &frame, msg);
                 self.flush_outbox();
                 self.send_pending();
             }
@@ -635,13 +643,13 @@ impl Vehicle {
 
     /// Passes the frame on to the other links that should see it (a companion's STATUSTEXT and
     /// HEARTBEAT reach the ground stations), as ArduPilot does.
-    fn route(&mut self, from: Origin, frame: &RawFrame) {
+    fn route(&mut self, from: Origin, frame: &RawFrame, msg: Option<&MavMessage>) {
         self.router.learn(from.link, from.system_id, from.component_id);
         self.router.forward(
             from.link,
             (from.system_id, from.component_id),
             frame.message_id == HEARTBEAT_ID,
-            frame_target(frame),
+            frame_target(frame, msg),
             self.links.keys().copied(),
             &mut self.forward_to,
         );
@@ -652,7 +660,7 @@ impl Vehicle {
         }
     }
 
-    fn on_frame(&mut self, from: Origin, frame: &RawFrame) {
+    fn on_frame(&mut self, from: Origin, frame: &RawFrame, msg: Option<MavMessage>) {
         match frame.message_id {
             raw::COMMAND_LONG | raw::COMMAND_INT => {
                 if let Some(cmd) = CommandRequest::from_frame(frame)
@@ -681,7 +689,7 @@ impl Vehicle {
             }
             _ => {}
         }
-        let Some(msg) = frame.decode() else { return };
+        let Some(msg) = msg else { return };
         if let (Some(s), c) =
             (mavlink::Message::target_system_id(&msg), mavlink::Message::target_component_id(&msg))
             && !addressed_to_us(s, c.unwrap_or(0))
@@ -1096,8 +1104,9 @@ fn position(sim: &Simulator) -> [f32; 3] {
 const HEARTBEAT_ID: u32 = 0;
 
 /// The frame's target system and component, `None` for a message without target fields (or one
-/// this build cannot decode, which ArduPilot also treats as a broadcast).
-fn frame_target(frame: &RawFrame) -> Option<(u8, u8)> {
+/// this build cannot decode, which ArduPilot also treats as a broadcast). `msg` is the frame
+/// decoded (the messages that carry a `MAV_CMD` are read from the raw frame instead).
+fn frame_target(frame: &RawFrame, msg: Option<&MavMessage>) -> Option<(u8, u8)> {
     match frame.message_id {
         raw::COMMAND_LONG | raw::COMMAND_INT => {
             CommandRequest::from_frame(frame).map(|c| (c.target_system, c.target_component))
@@ -1106,9 +1115,9 @@ fn frame_target(frame: &RawFrame) -> Option<(u8, u8)> {
             MissionItem::from_frame(frame).map(|i| (i.target_system, i.target_component))
         }
         _ => {
-            let msg = frame.decode()?;
-            let system = mavlink::Message::target_system_id(&msg)?;
-            Some((system, mavlink::Message::target_component_id(&msg).unwrap_or(0)))
+            let msg = msg?;
+            let system = mavlink::Message::target_system_id(msg)?;
+            Some((system, mavlink::Message::target_component_id(msg).unwrap_or(0)))
         }
     }
 }
