@@ -1,24 +1,21 @@
 //! Flying into an obstacle or a wall is reported as a collision naming it, at the moment the
 //! 0.3 m body touches it; the vehicle is then disarmed and falls.
 
+mod common;
+
 use std::sync::Arc;
 
-use sitl::map::{Arena, Map, Obstacle, ObstacleShape, Spawn};
+use sitl::map::ObstacleShape;
 use sitl::sim::{SimConfig, Simulator};
 use sitl::vehicle::Setpoint;
 use sitl::world::{Surface, World};
 
 fn world() -> Arc<World> {
-    Arc::new(World::from_map(Map {
-        name: "collision".into(),
-        arena: Arena { size_x: 10.0, size_y: 10.0, ceiling: 3.0 },
-        spawn: Spawn { position: [0.0, 0.0], altitude: 1.5, yaw: None },
-        obstacles: vec![Obstacle {
-            name: "bin-7".into(),
-            shape: ObstacleShape::Cylinder { center: [2.0, 0.0], radius: 0.4, height: 3.0 },
-            line: 12,
-        }],
-    }))
+    common::one_obstacle_room(
+        "collision",
+        "bin-7",
+        ObstacleShape::Cylinder { center: [2.0, 0.0], radius: 0.4, height: 3.0 },
+    )
 }
 
 #[test]

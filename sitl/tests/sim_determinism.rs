@@ -1,28 +1,25 @@
 //! The same world, seed and commands give a bit-identical trajectory, sensors included (noise on),
 //! and a clone taken mid-flight continues exactly like the original.
 
+mod common;
+
 use std::sync::Arc;
 
 use depthnav_contract::ACTIONS;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use sitl::map::{Arena, Map, Obstacle, ObstacleShape, Spawn};
+use sitl::map::ObstacleShape;
 use sitl::sensors::NoiseConfig;
 use sitl::sim::{SimConfig, Simulator};
 use sitl::vehicle::Setpoint;
 use sitl::world::World;
 
 fn world() -> Arc<World> {
-    Arc::new(World::from_map(Map {
-        name: "determinism".into(),
-        arena: Arena { size_x: 10.0, size_y: 10.0, ceiling: 3.0 },
-        spawn: Spawn { position: [0.0, 0.0], altitude: 1.5, yaw: None },
-        obstacles: vec![Obstacle {
-            name: "post".into(),
-            shape: ObstacleShape::Cylinder { center: [3.0, 0.5], radius: 0.3, height: 3.0 },
-            line: 0,
-        }],
-    }))
+    common::one_obstacle_room(
+        "determinism",
+        "post",
+        ObstacleShape::Cylinder { center: [3.0, 0.5], radius: 0.3, height: 3.0 },
+    )
 }
 
 /// Flies 40 seeded random actions and records every state bit, depth pixel and lidar range.

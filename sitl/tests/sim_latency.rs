@@ -1,29 +1,21 @@
 //! Depth latency delivers the frame taken N frames ago, also when N is raised mid-flight (a SITL
 //! parameter), and never a frame that was not really taken.
 
+mod common;
+
 use std::sync::Arc;
 
-use sitl::map::{Arena, Map, Obstacle, ObstacleShape, Spawn};
+use sitl::map::ObstacleShape;
 use sitl::sim::{SimConfig, Simulator};
 use sitl::vehicle::Setpoint;
 use sitl::world::World;
 
 fn world() -> Arc<World> {
-    Arc::new(World::from_map(Map {
-        name: "latency".into(),
-        arena: Arena { size_x: 10.0, size_y: 10.0, ceiling: 3.0 },
-        spawn: Spawn { position: [0.0, 0.0], altitude: 1.5, yaw: None },
-        obstacles: vec![Obstacle {
-            name: "post".into(),
-            shape: ObstacleShape::Pillar {
-                center: [3.0, 0.0],
-                size: [0.5, 0.5],
-                yaw: 0.3,
-                height: 3.0,
-            },
-            line: 0,
-        }],
-    }))
+    common::one_obstacle_room(
+        "latency",
+        "post",
+        ObstacleShape::Pillar { center: [3.0, 0.0], size: [0.5, 0.5], yaw: 0.3, height: 3.0 },
+    )
 }
 
 /// Turns in place so every frame differs; returns the frames delivered.
