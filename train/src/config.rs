@@ -112,6 +112,13 @@ pub struct Config {
     /// instead of the training map: obstacle layouts the policy cannot memorise.
     #[arg(long, default_value_t = Config::default().room_prob)]
     pub room_prob: f32,
+    /// Chance that a random training room has a corridor, two walls 2.4–3 m apart (0.5).
+    #[arg(long, default_value_t = Config::default().room_corridor_prob)]
+    pub room_corridor_prob: f32,
+    /// Keep a resumable copy of the network at every periodic evaluation
+    /// (`snapshots/step-N`), to validate candidates afterwards on maps of one's choosing.
+    #[arg(long, default_value_t = Config::default().keep_snapshots)]
+    pub keep_snapshots: bool,
 }
 
 impl Default for Config {
@@ -150,6 +157,8 @@ impl Default for Config {
             random_spawn_prob: 0.5,
             spawn_clearance_m: task.spawn_clearance_m,
             room_prob: task.room_prob,
+            room_corridor_prob: task.room_corridor_prob,
+            keep_snapshots: false,
         }
     }
 }
@@ -237,11 +246,13 @@ impl Config {
         if self.buffer_size < self.batch_size {
             return bad("buffer_size must hold at least one batch");
         }
-        if ![self.gamma, self.random_spawn_prob, self.room_prob]
+        if ![self.gamma, self.random_spawn_prob, self.room_prob, self.room_corridor_prob]
             .iter()
             .all(|p| (0.0..=1.0).contains(p))
         {
-            return bad("gamma, random_spawn_prob and room_prob must lie in [0, 1]");
+            return bad(
+                "gamma, random_spawn_prob, room_prob and room_corridor_prob must lie in [0, 1]",
+            );
         }
         if self.learning_rate.is_nan()
             || self.learning_rate <= 0.0
@@ -262,6 +273,7 @@ impl Config {
             random_spawn_prob: self.random_spawn_prob,
             spawn_clearance_m: self.spawn_clearance_m,
             room_prob: self.room_prob,
+            room_corridor_prob: self.room_corridor_prob,
         }
     }
 

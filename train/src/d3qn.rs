@@ -375,11 +375,16 @@ pub fn train<E: Env>(
             let n = judged.len() as f32;
             let score =
                 judged.iter().map(|p| p.success_rate + p.mean_steps * 1e-6).sum::<f32>() / n;
+            state.wall_s = wall_before + started.elapsed().as_secs_f64();
             if state.best_score.is_none_or(|best| score > best) {
                 state.best_score = Some(score);
-                state.wall_s = wall_before + started.elapsed().as_secs_f64();
                 let best = run_dir.join("checkpoint_best");
                 checkpoint::save(&best, config, &online.valid(), &target, &optimizer, &state)?;
+            }
+            if config.keep_snapshots {
+                let snapshot =
+                    run_dir.join("snapshots").join(format!("step-{}", state.global_step));
+                checkpoint::save(&snapshot, config, &online.valid(), &target, &optimizer, &state)?;
             }
         }
 

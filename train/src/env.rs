@@ -83,6 +83,8 @@ pub struct TaskConfig {
     /// Chance that an episode flies in a freshly generated random room
     /// ([`sitl::map::generate`]) instead of the environment's own map (0 = paper).
     pub room_prob: f32,
+    /// Chance that a random room has a corridor ([`RoomConfig::corridor_prob`]).
+    pub room_corridor_prob: f32,
 }
 
 impl Default for TaskConfig {
@@ -94,6 +96,7 @@ impl Default for TaskConfig {
             random_spawn_prob: 0.0,
             spawn_clearance_m: 1.0,
             room_prob: 0.0,
+            room_corridor_prob: RoomConfig::default().corridor_prob,
         }
     }
 }
@@ -269,7 +272,9 @@ impl Env for NavEnv {
 
     fn reset(&mut self, rng: &mut ChaCha8Rng, obs: &mut [f32]) {
         if self.task.room_prob > 0.0 && rng.random::<f32>() < self.task.room_prob {
-            let room = random_room(rng, &RoomConfig::default(), &self.rooms_made.to_string());
+            let rooms =
+                RoomConfig { corridor_prob: self.task.room_corridor_prob, ..RoomConfig::default() };
+            let room = random_room(rng, &rooms, &self.rooms_made.to_string());
             self.rooms_made += 1;
             self.fly_in(Arc::new(World::from_map(room)));
         } else if !Arc::ptr_eq(&self.world, &self.home_world) {

@@ -28,6 +28,8 @@ pub struct RoomConfig {
     pub altitude_m: f32,
     /// Ceiling height, m.
     pub ceiling_m: f32,
+    /// Chance that a room has a corridor (map c has one).
+    pub corridor_prob: f32,
 }
 
 impl Default for RoomConfig {
@@ -38,6 +40,7 @@ impl Default for RoomConfig {
             spawn_clear_m: 1.5,
             altitude_m: 1.5,
             ceiling_m: 3.0,
+            corridor_prob: 0.5,
         }
     }
 }
@@ -141,6 +144,12 @@ fn random_corridor(rng: &mut impl Rng, half: [f32; 2], ceiling: f32) -> [Obstacl
     [wall(0.0), wall(width)]
 }
 
+/// True with probability `p`, from one `u32` compared as `random::<bool>()` compares it (sign
+/// bit): at p = 0.5 the draw is that coin's, so the default rooms stay the rooms of earlier runs.
+fn chance(rng: &mut impl Rng, p: f32) -> bool {
+    f64::from(rng.next_u32()) >= (1.0 - f64::from(p.clamp(0.0, 1.0))) * 4_294_967_296.0
+}
+
 /// A room drawn from `config` with `rng`; its name says which (`room-NAME`).
 pub fn random_room(rng: &mut impl Rng, config: &RoomConfig, name: &str) -> Map {
     // Sizes to the decimetre, as a person would write them.
@@ -189,8 +198,7 @@ pub fn random_room(rng: &mut impl Rng, config: &RoomConfig, name: &str) -> Map {
         covers.extend(new);
         true
     };
-    // Half of the rooms have a corridor, as map c does.
-    if rng.random::<bool>() {
+    if chance(rng, config.corridor_prob) {
         for _ in 0..20 {
             if add(&mut map, &random_corridor(rng, half, ceiling), &mut covers) {
                 break;
@@ -246,6 +254,31 @@ mod tests {
         }
         assert!(kinds.iter().all(|&k| k >= 20), "every kind appears: {kinds:?}");
         assert!(corridors >= 10, "{corridors} rooms with two or more walls");
+    }
+
+    #[test]
+    fn corridor_chance_is_the_old_coin_at_one_half_and_follows_the_setting() {
+        let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(5), ChaCha8Rng::seed_from_u64(5));
+        for _ in 0..1000 {
+            assert_eq!(chance(&mut a, 0.5), b.random::<bool>());
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        assert!((0..1000).all(|_| chance(&mut rng, 1.0)));
+        assert!((0..1000).all(|_| !chance(&mut rng, 0.0)));
+        let hits = (0..10_000).filter(|_| chance(&mut rng, 0.9)).count();
+        assert!((8_800..9_200).contains(&hits), "{hits} of 10000 at p = 0.9");
+        // Rooms with corridor_prob 1 all have their two corridor walls.
+        let config = RoomConfig { corridor_prob: 1.0, ..RoomConfig::default() };
+        let with_walls = (0..20)
+            .filter(|&seed| {
+                let room = random_room(&mut ChaCha8Rng::seed_from_u64(seed), &config, "t");
+                let walls = room.obstacles.iter().filter(|o| {
+                    matches!(o.shape, ObstacleShape::Wall { thickness, .. } if thickness == 0.15)
+                });
+                walls.count() >= 2
+            })
+            .count();
+        assert!(with_walls >= 18, "{with_walls} of 20 rooms have a corridor");
     }
 
     #[test]

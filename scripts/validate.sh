@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Validates training candidates on the training map and held-out random rooms (never the unseen
+# maps a, b, c), the way the shipped model was chosen: each checkpoint is exported to ONNX and
+# flown through tract, 20 trials per map from a fixed seed; prints one table row per candidate.
+#
+#   scripts/validate.sh CHECKPOINT_DIR...        e.g. runs/NAME/snapshots/step-*
+#   ROOMS="2001 2002" TRIALS=20 SEED=11 scripts/validate.sh ...
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/depthnav-target}"
+T="$CARGO_TARGET_DIR/release/train"
+[[ -x $T ]] || cargo build --release -p train
+ROOMS="${ROOMS:-2001 2002 2003 2004 2005 2006 2007 2008 2009 2010}"
+TRIALS="${TRIALS:-20}"
+SEED="${SEED:-11}"
+maps="maps/train.toml"
+for r in $ROOMS; do maps+=",room:$r"; done
+printf '%-48s %9s %12s %11s\n' candidate train rooms "room steps"
+for dir in "$@"; do
+  out="$dir.validation"
+  mkdir -p "$out"
+  "$T" export "$dir" -o "$out/model.onnx" > /dev/null
+  "$T" eval --model "$out/model.onnx" --maps "$maps" --trials "$TRIALS" --seed "$SEED" \
+    --out "$out" > "$out/eval.log"
+  python3 - "$dir" "$out/eval.json" <<'PY'
+import json, sys
+maps = json.load(open(sys.argv[2]))["maps"]
+train, rooms = maps[0], maps[1:]
+done = sum(m["complete"] for m in rooms)
+total = sum(m["total"] for m in rooms)
+steps = sum(m["average_steps"] for m in rooms) / len(rooms)
+print(f'{sys.argv[1]:<48} {train["complete"]:>4}/{train["total"]:<4} {done:>5}/{total:<6} {steps:>11.0f}')
+PY
+done
