@@ -33,12 +33,13 @@ def train_bin() -> Path:
     return TARGET / "debug" / "train"
 
 
-@pytest.fixture(scope="module")
-def exported(tmp_path_factory):
+# One network, and an ensemble of three whose Q-values are the mean of theirs.
+@pytest.fixture(scope="module", params=["3", "3,4,5"], ids=["one", "ensemble"])
+def exported(request, tmp_path_factory):
     d = tmp_path_factory.mktemp("onnx")
     model, golden = d / "d3qn.onnx", d / "golden.json"
     subprocess.run(
-        [str(train_bin()), "export", "--random-init", "3", "-o", str(model), "--golden", str(golden)],
+        [str(train_bin()), "export", "--random-init", request.param, "-o", str(model), "--golden", str(golden)],
         cwd=ROOT,
         check=True,
         capture_output=True,

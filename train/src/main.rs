@@ -48,11 +48,13 @@ enum Command {
     },
     /// Write a checkpoint's online network as ONNX.
     Export {
-        /// Checkpoint directory (`runs/NAME/checkpoint`).
-        checkpoint: Option<PathBuf>,
-        /// Export a freshly initialised network with this seed instead of a checkpoint (tests).
-        #[arg(long, conflicts_with = "checkpoint")]
-        random_init: Option<u64>,
+        /// Checkpoint directory (`runs/NAME/checkpoint`); several make one model whose Q-values
+        /// are the mean of theirs (an ensemble of the same architecture).
+        checkpoints: Vec<PathBuf>,
+        /// Export freshly initialised networks with these seeds instead of checkpoints (tests;
+        /// comma-separated, several make an ensemble).
+        #[arg(long, value_delimiter = ',', conflicts_with = "checkpoints")]
+        random_init: Vec<u64>,
         /// The ONNX file to write.
         #[arg(short, long)]
         output: PathBuf,
@@ -114,8 +116,8 @@ fn main() -> ExitCode {
         Command::Run { config_file, resume, quiet, config } => {
             run(*config, config_file, resume, quiet, run_matches.expect("run subcommand"))
         }
-        Command::Export { checkpoint, random_init, output, golden } => {
-            export(checkpoint, random_init, &output, golden)
+        Command::Export { checkpoints, random_init, output, golden } => {
+            export(&checkpoints, &random_init, &output, golden)
         }
         Command::Eval { model, maps, trials, seed, max_steps, out } => {
             evaluate(&model, &maps, trials, seed, max_steps, &out)
@@ -242,37 +244,49 @@ fn run(
 }
 
 fn export(
-    checkpoint: Option<PathBuf>,
-    random_init: Option<u64>,
+    checkpoints: &[PathBuf],
+    random_init: &[u64],
     output: &Path,
     golden: Option<PathBuf>,
 ) -> Result<(), AnyError> {
     let device = burn::tensor::Device::flex();
-    let (config, net) = match (checkpoint, random_init) {
-        (Some(dir), _) => {
-            let (config, state) = checkpoint::load_meta(&dir)?;
-            println!(
-                "checkpoint {} at step {} ({} updates)",
-                dir.display(),
-                state.global_step,
-                state.updates
-            );
-            let net = checkpoint::load_net(&dir, "online", &config, &device)?;
-            (config, net)
-        }
-        (None, Some(seed)) => {
-            let config = Config::default();
-            device.seed(seed);
-            (config.clone(), QNet::new(&config.net_shape(), &device))
-        }
-        (None, None) => return Err("give a CHECKPOINT directory or --random-init SEED".into()),
+    let mut members = Vec::new();
+    for dir in checkpoints {
+        let (config, state) = checkpoint::load_meta(dir)?;
+        println!(
+            "checkpoint {} at step {} ({} updates)",
+            dir.display(),
+            state.global_step,
+            state.updates
+        );
+        let net = checkpoint::load_net(dir, "online", &config, &device)?;
+        members.push((config, net));
+    }
+    for &seed in random_init {
+        let config = Config::default();
+        device.seed(seed);
+        let net = QNet::new(&config.net_shape(), &device);
+        members.push((config, net));
+    }
+    let Some((config, _)) = members.first() else {
+        return Err("give CHECKPOINT directories or --random-init SEED[,SEED…]".into());
     };
     let shape = config.net_shape();
-    onnx::export(&net.weights(&shape), output)
-        .map_err(|e| format!("writing {}: {e}", output.display()))?;
+    if let Some((other, _)) = members.iter().find(|(c, _)| c.net_shape() != shape) {
+        return Err(format!(
+            "an ensemble needs one architecture: {:?} and {:?}",
+            shape,
+            other.net_shape()
+        )
+        .into());
+    }
+    let weights: Vec<_> = members.iter().map(|(_, net)| net.weights(&shape)).collect();
+    onnx::export(&weights, output).map_err(|e| format!("writing {}: {e}", output.display()))?;
     println!(
-        "wrote {} (input depth [N,{},{},{}], output q [N,{NUM_ACTIONS}])",
+        "wrote {} ({} network{}; input depth [N,{},{},{}], output q [N,{NUM_ACTIONS}])",
         output.display(),
+        members.len(),
+        if members.len() == 1 { "" } else { "s, Q averaged" },
         shape.in_channels,
         shape.height,
         shape.width
@@ -281,8 +295,15 @@ fn export(
         let n = 4;
         let mut rng = ChaCha8Rng::seed_from_u64(0x601d);
         let input: Vec<f32> = (0..n * shape.input_len()).map(|_| rng.random::<f32>()).collect();
-        let q = net.forward(observations_tensor(&input, n, &shape, &device));
-        let q = q.into_data().try_to_vec::<f32>().map_err(|e| format!("{e:?}"))?;
+        // The members' mean, as the ensemble's Mean node computes it.
+        let mut q = vec![0.0f32; n * NUM_ACTIONS];
+        for (_, net) in &members {
+            let member = net.forward(observations_tensor(&input, n, &shape, &device));
+            let member = member.into_data().try_to_vec::<f32>().map_err(|e| format!("{e:?}"))?;
+            for (sum, x) in q.iter_mut().zip(member) {
+                *sum += x / members.len() as f32;
+            }
+        }
         let json = serde_json::json!({
             "input_shape": [n, shape.in_channels, shape.height, shape.width],
             "input": input,

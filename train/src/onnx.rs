@@ -4,7 +4,8 @@
 //! The file has one input `depth`, float32 `[N, 4, 24, 32]` (the observation stack, oldest frame
 //! first, depths normalised by the contract's pipeline), and one output `q`, float32 `[N, 10]`
 //! (Q-values in the order of the contract's action table). The graph is
-//! `Conv→Relu→Conv→Relu→Conv→Relu→Flatten→Gemm→Relu→Gemm`, opset 13: the dueling head
+//! `Conv→Relu→Conv→Relu→Conv→Relu→Flatten→Gemm→Relu→Gemm`, opset 13 (an ensemble: one such chain
+//! per member, names prefixed `m0.`, `m1.`, …, and a `Mean` of their Q-values): the dueling head
 //! `V + A − mean(A)` is linear in the hidden layer and leaves as one `Gemm` (see
 //! [`NetWeights::folded_q_head`]). It is built directly as ONNX protobuf with tract's generated
 //! message types, so no exporter version decides which operators appear.
@@ -116,20 +117,26 @@ fn dense(
     nodes.push(node("Gemm", &[input, &w, &b], output, vec![]));
 }
 
-/// The ONNX model of `weights`, serialised.
-pub fn onnx_bytes(weights: &NetWeights) -> Vec<u8> {
+/// The nodes and initializers of one network, names prefixed with `prefix`, from the graph
+/// input to `output`.
+fn network(
+    nodes: &mut Vec<pb::NodeProto>,
+    init: &mut Vec<pb::TensorProto>,
+    weights: &NetWeights,
+    prefix: &str,
+    output: &str,
+) {
     let s = &weights.shape;
-    let mut nodes = Vec::new();
-    let mut init = Vec::new();
     let mut x = INPUT_NAME.to_string();
     let mut c_in = s.in_channels;
     for (i, (conv, g)) in weights.convs.iter().zip(CONVS).enumerate() {
         let c_out = s.conv_channels[i];
-        let (w, b) = (format!("conv{}.weight", i + 1), format!("conv{}.bias", i + 1));
+        let (w, b) =
+            (format!("{prefix}conv{}.weight", i + 1), format!("{prefix}conv{}.bias", i + 1));
         init.push(tensor(&w, &[c_out, c_in, g.kernel, g.kernel], &conv.weight));
         init.push(tensor(&b, &[c_out], &conv.bias));
         let (k, st, p) = (g.kernel as i64, g.stride as i64, g.padding as i64);
-        let out = format!("conv{}", i + 1);
+        let out = format!("{prefix}conv{}", i + 1);
         let attrs = vec![
             ints("kernel_shape", &[k, k]),
             ints("strides", &[st, st]),
@@ -138,32 +145,48 @@ pub fn onnx_bytes(weights: &NetWeights) -> Vec<u8> {
             int("group", 1),
         ];
         nodes.push(node("Conv", &[&x, &w, &b], &out, attrs));
-        let relu = format!("relu{}", i + 1);
+        let relu = format!("{prefix}relu{}", i + 1);
         nodes.push(node("Relu", &[&out], &relu, vec![]));
         x = relu;
         c_in = c_out;
     }
-    nodes.push(node("Flatten", &[&x], "flat", vec![int("axis", 1)]));
-    dense(
-        &mut nodes,
-        &mut init,
-        "hidden",
-        "flat",
-        "hidden",
-        &weights.hidden,
-        [s.flat_features(), s.hidden],
-    );
-    nodes.push(node("Relu", &["hidden"], "hidden_relu", vec![]));
+    let (flat, hidden, hidden_relu) =
+        (format!("{prefix}flat"), format!("{prefix}hidden"), format!("{prefix}hidden_relu"));
+    nodes.push(node("Flatten", &[&x], &flat, vec![int("axis", 1)]));
+    dense(nodes, init, &hidden, &flat, &hidden, &weights.hidden, [s.flat_features(), s.hidden]);
+    nodes.push(node("Relu", &[&hidden], &hidden_relu, vec![]));
     let q_head = weights.folded_q_head();
-    dense(
-        &mut nodes,
-        &mut init,
-        "q_head",
-        "hidden_relu",
-        OUTPUT_NAME,
-        &q_head,
-        [s.hidden, NUM_ACTIONS],
-    );
+    let head = format!("{prefix}q_head");
+    dense(nodes, init, &head, &hidden_relu, output, &q_head, [s.hidden, NUM_ACTIONS]);
+}
+
+/// The ONNX model of `weights`, serialised.
+pub fn onnx_bytes(weights: &NetWeights) -> Vec<u8> {
+    ensemble_bytes(std::slice::from_ref(weights))
+}
+
+/// The ONNX model whose Q-values are the mean of `members`' (one member: that network alone,
+/// with the same node names as [`onnx_bytes`]). Averaging the Q-estimates of several learned
+/// networks lowers the variance of the greedy policy (Averaged-DQN, Anschel et al. 2017).
+///
+/// # Panics
+/// If `members` is empty or their shapes differ.
+pub fn ensemble_bytes(members: &[NetWeights]) -> Vec<u8> {
+    let s = &members[0].shape;
+    assert!(members.iter().all(|m| m.shape == *s), "ensemble members differ in shape");
+    let mut nodes = Vec::new();
+    let mut init = Vec::new();
+    if let [one] = members {
+        network(&mut nodes, &mut init, one, "", OUTPUT_NAME);
+    } else {
+        let outputs: Vec<String> =
+            (0..members.len()).map(|i| format!("m{i}.{OUTPUT_NAME}")).collect();
+        for (i, (member, output)) in members.iter().zip(&outputs).enumerate() {
+            network(&mut nodes, &mut init, member, &format!("m{i}."), output);
+        }
+        let inputs: Vec<&str> = outputs.iter().map(String::as_str).collect();
+        nodes.push(node("Mean", &inputs, OUTPUT_NAME, vec![]));
+    }
 
     let graph = pb::GraphProto {
         name: "d3qn".into(),
@@ -202,12 +225,13 @@ pub fn onnx_bytes(weights: &NetWeights) -> Vec<u8> {
     model.encode_to_vec()
 }
 
-/// Writes the ONNX model of `weights` to `path`, creating its directory.
-pub fn export(weights: &NetWeights, path: &Path) -> std::io::Result<()> {
+/// Writes the ONNX model of `members` (one network, or the mean of several:
+/// [`ensemble_bytes`]) to `path`, creating its directory.
+pub fn export(members: &[NetWeights], path: &Path) -> std::io::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
-    std::fs::write(path, onnx_bytes(weights))
+    std::fs::write(path, ensemble_bytes(members))
 }
 
 /// Why a model cannot be loaded or run.

@@ -28,7 +28,7 @@ fn tract_matches_the_trainer_on_random_inputs() {
     let net = QNet::new(&shape, &device);
     let dir = temp_dir("parity");
     let path = dir.join("d3qn.onnx");
-    export(&net.weights(&shape), &path).unwrap();
+    export(&[net.weights(&shape)], &path).unwrap();
     let policy = Policy::load(&path, ObservationSpec::DEFAULT).unwrap();
 
     let mut rng = ChaCha8Rng::seed_from_u64(5);
@@ -44,6 +44,42 @@ fn tract_matches_the_trainer_on_random_inputs() {
         let worst = got.iter().zip(&expected).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
         assert!(worst < 1e-4, "batch {n}: largest difference {worst}");
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_ensemble_computes_the_mean_of_its_members_q_values() {
+    let device = Device::flex();
+    let shape = shape();
+    let members: Vec<QNet> = (0..3)
+        .map(|seed| {
+            device.seed(20 + seed);
+            QNet::new(&shape, &device)
+        })
+        .collect();
+    let dir = temp_dir("ensemble");
+    let path = dir.join("ensemble.onnx");
+    export(&members.iter().map(|m| m.weights(&shape)).collect::<Vec<_>>(), &path).unwrap();
+    let policy = Policy::load(&path, ObservationSpec::DEFAULT).unwrap();
+
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let n = 4;
+    let obs: Vec<f32> = (0..n * shape.input_len()).map(|_| rng.random::<f32>()).collect();
+    let q_of = |net: &QNet| {
+        net.forward(observations_tensor(&obs, n, &shape, &device))
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap()
+    };
+    let each: Vec<Vec<f32>> = members.iter().map(q_of).collect();
+    let got = policy.q_values(&obs).unwrap();
+    for (i, g) in got.iter().enumerate() {
+        let mean = each.iter().map(|q| q[i]).sum::<f32>() / 3.0;
+        assert!((g - mean).abs() < 1e-4, "entry {i}: {g} against the mean {mean}");
+    }
+    // And it is not just one member's answer.
+    let apart = each.iter().map(|q| (q[0] - got[0]).abs()).fold(f32::INFINITY, f32::min);
+    assert!(apart > 1e-5, "the mean equals a member: {apart}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -110,7 +146,7 @@ fn missing_corrupt_and_wrong_shaped_models_are_refused() {
     // A network for 48×64 frames is not this policy.
     let big = NetShape { height: 48, width: 64, ..shape() };
     let wrong = dir.join("wrong.onnx");
-    export(&QNet::new(&big, &device).weights(&big), &wrong).unwrap();
+    export(&[QNet::new(&big, &device).weights(&big)], &wrong).unwrap();
     let err = Policy::load(&wrong, spec).unwrap_err();
     assert!(matches!(err, PolicyError::Shape { what: "input", .. }), "{err}");
     assert!(err.to_string().contains("expected F32 [N, 4, 24, 32]"), "{err}");

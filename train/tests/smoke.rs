@@ -50,7 +50,7 @@ fn train_export_eval_on_the_simulator() {
     let ckpt = dir.join("checkpoint");
     let net = checkpoint::load_net(&ckpt, "online", &config, &Device::flex()).unwrap();
     let model = dir.join("d3qn.onnx");
-    onnx::export(&net.weights(&config.net_shape()), &model).unwrap();
+    onnx::export(&[net.weights(&config.net_shape())], &model).unwrap();
     let policy = onnx::Policy::load(&model, spec).unwrap();
     let result = eval::evaluate_map(&policy, &map("map_a.toml"), 1, 30, 7).unwrap();
     assert_eq!(result.total, 1);
