@@ -115,6 +115,9 @@ pub struct Config {
     /// Chance that a random training room has a corridor, two walls 2.4–3 m apart (0.5).
     #[arg(long, default_value_t = Config::default().room_corridor_prob)]
     pub room_corridor_prob: f32,
+    /// Shares of the random rooms' obstacle kinds, comma-separated: cylinder, person, pillar, wall.
+    #[arg(long, value_delimiter = ',', default_values_t = Config::default().room_kind_weights)]
+    pub room_kind_weights: Vec<u32>,
     /// Keep a resumable copy of the network at every periodic evaluation
     /// (`snapshots/step-N`), to validate candidates afterwards on maps of one's choosing.
     #[arg(long, default_value_t = Config::default().keep_snapshots)]
@@ -158,6 +161,7 @@ impl Default for Config {
             spawn_clearance_m: task.spawn_clearance_m,
             room_prob: task.room_prob,
             room_corridor_prob: task.room_corridor_prob,
+            room_kind_weights: task.room_kind_weights.to_vec(),
             keep_snapshots: false,
         }
     }
@@ -233,6 +237,11 @@ impl Config {
         if self.conv_channels.len() != 3 || self.conv_channels.contains(&0) {
             return bad("conv_channels must be three positive numbers");
         }
+        if self.room_kind_weights.len() != 4 || self.room_kind_weights.iter().sum::<u32>() == 0 {
+            return bad(
+                "room_kind_weights must be four shares (cylinder, person, pillar, wall), not all 0",
+            );
+        }
         if self.num_envs == 0
             || self.batch_size == 0
             || self.hidden == 0
@@ -274,6 +283,8 @@ impl Config {
             spawn_clearance_m: self.spawn_clearance_m,
             room_prob: self.room_prob,
             room_corridor_prob: self.room_corridor_prob,
+            // validate() has checked there are four.
+            room_kind_weights: self.room_kind_weights.clone().try_into().unwrap_or_default(),
         }
     }
 

@@ -85,6 +85,8 @@ pub struct TaskConfig {
     pub room_prob: f32,
     /// Chance that a random room has a corridor ([`RoomConfig::corridor_prob`]).
     pub room_corridor_prob: f32,
+    /// Shares of the random rooms' obstacle kinds ([`RoomConfig::kind_weights`]).
+    pub room_kind_weights: [u32; 4],
 }
 
 impl Default for TaskConfig {
@@ -97,6 +99,7 @@ impl Default for TaskConfig {
             spawn_clearance_m: 1.0,
             room_prob: 0.0,
             room_corridor_prob: RoomConfig::default().corridor_prob,
+            room_kind_weights: RoomConfig::default().kind_weights,
         }
     }
 }
@@ -272,8 +275,11 @@ impl Env for NavEnv {
 
     fn reset(&mut self, rng: &mut ChaCha8Rng, obs: &mut [f32]) {
         if self.task.room_prob > 0.0 && rng.random::<f32>() < self.task.room_prob {
-            let rooms =
-                RoomConfig { corridor_prob: self.task.room_corridor_prob, ..RoomConfig::default() };
+            let rooms = RoomConfig {
+                corridor_prob: self.task.room_corridor_prob,
+                kind_weights: self.task.room_kind_weights,
+                ..RoomConfig::default()
+            };
             let room = random_room(rng, &rooms, &self.rooms_made.to_string());
             self.rooms_made += 1;
             self.fly_in(Arc::new(World::from_map(room)));

@@ -30,6 +30,8 @@ pub struct RoomConfig {
     pub ceiling_m: f32,
     /// Chance that a room has a corridor (map c has one).
     pub corridor_prob: f32,
+    /// Relative shares of the loose obstacles' kinds: cylinder, person, pillar, wall.
+    pub kind_weights: [u32; 4],
 }
 
 impl Default for RoomConfig {
@@ -41,6 +43,7 @@ impl Default for RoomConfig {
             altitude_m: 1.5,
             ceiling_m: 3.0,
             corridor_prob: 0.5,
+            kind_weights: [35, 25, 20, 20],
         }
     }
 }
@@ -88,20 +91,29 @@ fn random_point(rng: &mut impl Rng, half: [f32; 2], margin: f32) -> [f32; 2] {
     ]
 }
 
-/// One obstacle shape of a random kind somewhere in the arena (not yet checked for room).
-fn random_shape(rng: &mut impl Rng, half: [f32; 2], ceiling: f32) -> ObstacleShape {
+/// One obstacle shape of a kind drawn with `weights` (cylinder, person, pillar, wall) somewhere in
+/// the arena (not yet checked for room). The default weights sum to 100, the draw rooms were
+/// first made with.
+fn random_shape(
+    rng: &mut impl Rng,
+    half: [f32; 2],
+    ceiling: f32,
+    weights: [u32; 4],
+) -> ObstacleShape {
     let point = |rng: &mut _, margin| random_point(rng, half, margin);
-    match rng.random_range(0..100) {
-        0..35 => {
+    let [cylinder, person, pillar, _] = weights;
+    let draw = rng.random_range(0..weights.iter().sum::<u32>().max(1));
+    match draw {
+        d if d < cylinder => {
             let radius = rng.random_range(0.15..0.6);
             ObstacleShape::Cylinder { center: point(rng, radius), radius, height: ceiling }
         }
-        35..60 => ObstacleShape::Person {
+        d if d < cylinder + person => ObstacleShape::Person {
             position: point(rng, 0.3),
             // Children to tall adults: at 1.5 m the camera may see a head, a body or both.
             height: rng.random_range(1.1..1.95),
         },
-        60..80 => {
+        d if d < cylinder + person + pillar => {
             let size: [f32; 2] = [rng.random_range(0.3..1.3), rng.random_range(0.3..1.3)];
             let reach = 0.5 * size[0].hypot(size[1]);
             ObstacleShape::Pillar {
@@ -208,7 +220,7 @@ pub fn random_room(rng: &mut impl Rng, config: &RoomConfig, name: &str) -> Map {
     let mut tries = 0;
     while map.obstacles.len() < target && tries < 40 * target.max(1) {
         tries += 1;
-        let shape = random_shape(rng, half, ceiling);
+        let shape = random_shape(rng, half, ceiling, config.kind_weights);
         add(&mut map, &[shape], &mut covers);
     }
     map
@@ -279,6 +291,26 @@ mod tests {
             })
             .count();
         assert!(with_walls >= 18, "{with_walls} of 20 rooms have a corridor");
+    }
+
+    #[test]
+    fn kind_weights_set_the_mix_of_obstacles() {
+        let people_only =
+            RoomConfig { kind_weights: [0, 1, 0, 0], corridor_prob: 0.0, ..RoomConfig::default() };
+        let room = random_room(&mut ChaCha8Rng::seed_from_u64(3), &people_only, "t");
+        assert!(room.obstacles.len() >= 5);
+        assert!(room.obstacles.iter().all(|o| matches!(o.shape, ObstacleShape::Person { .. })));
+        let count = |weights, kind: fn(&ObstacleShape) -> bool| {
+            let config = RoomConfig { kind_weights: weights, ..RoomConfig::default() };
+            (0..20u64)
+                .map(|seed| random_room(&mut ChaCha8Rng::seed_from_u64(seed), &config, "t"))
+                .map(|room| room.obstacles.iter().filter(|o| kind(&o.shape)).count())
+                .sum::<usize>()
+        };
+        let person = |s: &ObstacleShape| matches!(s, ObstacleShape::Person { .. });
+        let default = count(RoomConfig::default().kind_weights, person);
+        let more = count([20, 50, 15, 15], person);
+        assert!(more as f32 > 1.5 * default as f32, "{more} people against {default}");
     }
 
     #[test]
