@@ -260,25 +260,18 @@ fn export(
             state.updates
         );
         let net = checkpoint::load_net(dir, "online", &config, &device)?;
-        members.push((config, net));
+        members.push((config.net_shape(), net));
     }
     for &seed in random_init {
-        let config = Config::default();
+        let shape = Config::default().net_shape();
         device.seed(seed);
-        let net = QNet::new(&config.net_shape(), &device);
-        members.push((config, net));
+        members.push((shape, QNet::new(&shape, &device)));
     }
-    let Some((config, _)) = members.first() else {
+    let Some(&(shape, _)) = members.first() else {
         return Err("give CHECKPOINT directories or --random-init SEED[,SEED…]".into());
     };
-    let shape = config.net_shape();
-    if let Some((other, _)) = members.iter().find(|(c, _)| c.net_shape() != shape) {
-        return Err(format!(
-            "an ensemble needs one architecture: {:?} and {:?}",
-            shape,
-            other.net_shape()
-        )
-        .into());
+    if let Some((other, _)) = members.iter().find(|(s, _)| *s != shape) {
+        return Err(format!("an ensemble needs one architecture: {shape:?} and {other:?}").into());
     }
     let weights: Vec<_> = members.iter().map(|(_, net)| net.weights(&shape)).collect();
     onnx::export(&weights, output).map_err(|e| format!("writing {}: {e}", output.display()))?;
