@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # Validates training candidates on the training map and held-out random rooms (never the unseen
-# maps a, b, c), the way the shipped model was chosen: each checkpoint is exported to ONNX and
+# maps a, b, c), the way the shipped model was chosen: each candidate is exported to ONNX and
 # flown through tract, 20 trials per map from a fixed seed; prints one table row per candidate.
+# A candidate is one checkpoint directory, or several joined by "+": their Q-mean ensemble
+# (`train export CK1 CK2 …`), whose results go under runs/ensembles/.
 #
 #   scripts/validate.sh CHECKPOINT_DIR...        e.g. runs/NAME/snapshots/step-*
+#   scripts/validate.sh runs/A/snapshots/step-1700000+runs/B/snapshots/step-1725000
 #   ROOMS="2001 2002" TRIALS=20 SEED=11 scripts/validate.sh ...
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,16 +16,27 @@ T="$CARGO_TARGET_DIR/release/train"
 ROOMS="${ROOMS:-2001 2002 2003 2004 2005 2006 2007 2008 2009 2010}"
 TRIALS="${TRIALS:-20}"
 SEED="${SEED:-11}"
+# Results of the default room set go in NAME.validation, of another set in NAME.validation-ROOM1-sSEED.
+suffix=.validation
+[[ $ROOMS == "2001 2002 2003 2004 2005 2006 2007 2008 2009 2010" && $SEED == 11 ]] ||
+  suffix+="-${ROOMS%% *}-s$SEED"
 maps="maps/train.toml"
 for r in $ROOMS; do maps+=",room:$r"; done
 printf '%-48s %9s %12s %11s\n' candidate train rooms "room steps"
-for dir in "$@"; do
-  out="$dir.validation"
+for candidate in "$@"; do
+  IFS=+ read -r -a members <<< "$candidate"
+  if (( ${#members[@]} == 1 )); then
+    out="$candidate$suffix"
+  else
+    # runs/P1/snapshots/step-1700000 → P1-1700000, other directories by their name; joined by "+".
+    name=$(printf '%s\n' "${members[@]}" | sed -E 's#^(.*/)?([^/]+)/snapshots/step-#\2-#; s#^.*/##' | paste -sd+)
+    out="runs/ensembles/$name$suffix"
+  fi
   mkdir -p "$out"
-  "$T" export "$dir" -o "$out/model.onnx" > /dev/null
+  "$T" export "${members[@]}" -o "$out/model.onnx" > /dev/null
   "$T" eval --model "$out/model.onnx" --maps "$maps" --trials "$TRIALS" --seed "$SEED" \
     --out "$out" > "$out/eval.log"
-  python3 - "$dir" "$out/eval.json" <<'PY'
+  python3 - "$candidate" "$out/eval.json" <<'PY'
 import json, sys
 maps = json.load(open(sys.argv[2]))["maps"]
 train, rooms = maps[0], maps[1:]
