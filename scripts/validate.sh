@@ -13,13 +13,15 @@ cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/depthnav-target}"
 T="$CARGO_TARGET_DIR/release/train"
 [[ -x $T ]] || cargo build --release -p train
-ROOMS="${ROOMS:-2001 2002 2003 2004 2005 2006 2007 2008 2009 2010}"
+DEFAULT_ROOMS="2001 2002 2003 2004 2005 2006 2007 2008 2009 2010"
+DEFAULT_SEED=11
+ROOMS="${ROOMS:-$DEFAULT_ROOMS}"
 TRIALS="${TRIALS:-20}"
-SEED="${SEED:-11}"
-# Results of the default room set go in NAME.validation, of another set in NAME.validation-ROOM1-sSEED.
+SEED="${SEED:-$DEFAULT_SEED}"
+# The default set's results go in NAME.validation, another's in NAME.validation-FIRST-LAST-sSEED.
 suffix=.validation
-[[ $ROOMS == "2001 2002 2003 2004 2005 2006 2007 2008 2009 2010" && $SEED == 11 ]] ||
-  suffix+="-${ROOMS%% *}-s$SEED"
+[[ $ROOMS == "$DEFAULT_ROOMS" && $SEED == "$DEFAULT_SEED" ]] ||
+  suffix+="-${ROOMS%% *}-${ROOMS##* }-s$SEED"
 maps="maps/train.toml"
 for r in $ROOMS; do maps+=",room:$r"; done
 printf '%-48s %9s %12s %11s\n' candidate train rooms "room steps"
