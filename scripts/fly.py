@@ -366,5 +366,167 @@ def main() -> int:
     return 1 if pilot.collided else 0
 
 
+# --- Helpers for fault injection and long runs (tests/test_fault_matrix.py, scripts/soak.py) ---------
+
+
+def trajectory(csv_path: Path) -> list[dict]:
+    """The SITL's trajectory CSV (`trial,time_s,x,y,z,yaw,collided`, 10 Hz while armed) as dicts of floats."""
+    if not csv_path.exists():
+        return []
+    with open(csv_path) as f:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f) if row.get("collided")]
+
+
+class RecordingPilot(Pilot):
+    """A `Pilot` that keeps a timeline of what it reads, whichever wait reads it: every vehicle
+    LOCAL_POSITION_NED as `track` rows (simulated s, x, y, vx, vy), every STATUSTEXT as `timed_texts`
+    (simulated s of the last position seen, text), and the last PARAM_VALUE of each name in `params`
+    (with `param_log`: (simulated s, name, value) for each one)."""
+
+    def __init__(self, address: str, timeout: float = 30.0):
+        super().__init__(address, timeout)
+        self.track: list[tuple[float, float, float, float, float]] = []
+        self.timed_texts: list[tuple[float, str]] = []
+        self.params: dict[str, float] = {}
+        self.param_log: list[tuple[float, str, float]] = []
+
+    def sim_time(self) -> float:
+        """Latest simulated time seen in LOCAL_POSITION_NED, s (nan before the first)."""
+        return self.position.time_boot_ms / 1000 if self.position is not None else float("nan")
+
+    def pump(self, timeout: float = 0.1, types=None):
+        m = super().pump(timeout)
+        if m is None:
+            return None
+        kind = m.get_type()
+        if kind == "LOCAL_POSITION_NED":
+            self.track.append((m.time_boot_ms / 1000, m.x, m.y, m.vx, m.vy))
+        elif kind == "STATUSTEXT":
+            self.timed_texts.append((self.sim_time(), m.text))
+        elif kind == "PARAM_VALUE":
+            self.params[m.param_id] = m.param_value
+            self.param_log.append((self.sim_time(), m.param_id, m.param_value))
+        return m if types is None or kind in types else None
+
+    def set_param(self, name: str, value: float, timeout: float = 5.0) -> float | None:
+        """PARAM_SET to the autopilot (1, 1); the value it stored, or None if it never answered
+        (an unknown name: ArduPilot ignores those too). Retries once, as MAVProxy does."""
+        for _ in range(2):
+            self.conn.mav.param_set_send(1, 1, name.encode(), float(value), mavlink.MAV_PARAM_TYPE_REAL32)
+            m = self.wait("PARAM_VALUE", lambda m: m.param_id == name, timeout / 2)
+            if m is not None:
+                return m.param_value
+        return None
+
+    def get_param(self, name: str, timeout: float = 3.0) -> float | None:
+        """PARAM_REQUEST_READ by name; None if the autopilot does not have it."""
+        self.conn.mav.param_request_read_send(1, 1, name.encode(), -1)
+        m = self.wait("PARAM_VALUE", lambda m: m.param_id == name, timeout)
+        return m.param_value if m is not None else None
+
+    def sim_now(self, timeout: float = 3.0) -> float | None:
+        """The autopilot's simulated clock now, s: the tc1 of its answer to a TIMESYNC request, which
+        it handles in order with what is sent after it (so a PARAM_SET sent next acts at about this
+        time). None without an answer."""
+        ts1 = time.monotonic_ns()
+        self.conn.mav.timesync_send(0, ts1)
+        m = self.wait("TIMESYNC", lambda m: m.ts1 == ts1 and m.tc1 != 0, timeout)
+        return m.tc1 / 1e9 if m is not None else None
+
+    def run_for(self, sim_seconds: float, wall_limit: float | None = None, until=None) -> None:
+        """Reads (and records) for `sim_seconds` of simulated time, or until `until()` is true, or for
+        at most `wall_limit` wall seconds (default: generous for a loaded machine)."""
+        start = self.sim_time()
+        deadline = time.monotonic() + (wall_limit if wall_limit is not None else 4 * sim_seconds + 10)
+        while time.monotonic() < deadline:
+            self.pump(0.1)
+            now = self.sim_time()
+            if not math.isnan(start) and now - start >= sim_seconds:
+                return
+            if math.isnan(start):
+                start = now
+            if until is not None and until():
+                return
+
+
+def proc_stats(pid: int) -> dict:
+    """A process's resources from /proc: resident memory (KiB), CPU time (s), open fds, threads."""
+    status = {}
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            key, _, value = line.partition(":")
+            status[key] = value.strip()
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    ticks = os.sysconf("SC_CLK_TCK")
+    return {
+        "rss_kib": int(status["VmRSS"].split()[0]),
+        "cpu_s": (int(fields[11]) + int(fields[12])) / ticks,  # utime, stime (fields 14, 15 of stat)
+        "fds": len(os.listdir(f"/proc/{pid}/fd")),
+        "threads": int(status["Threads"]),
+    }
+
+
+_ports_given: set[int] = set()
+_ports_lock = threading.Lock()
+
+
+def unique_free_port(kind: int = socket.SOCK_STREAM) -> int:
+    """`free_port`, never the same number twice in this process (rigs started from several threads)."""
+    with _ports_lock:
+        while True:
+            port = free_port(kind)
+            if port not in _ports_given:
+                _ports_given.add(port)
+                return port
+
+
+class Rig:
+    """`sitl` + `companion` + a `RecordingPilot`, on free ports: endpoint 0 of the SITL is the ground
+    station's tcpin (the pilot), endpoint 1 the companion's tcpin (SIM_LINK_MASK bits 1 and 2)."""
+
+    def __init__(self, out: Path, sitl_bin: Path, companion_bin: Path, model: Path, map_path: Path,
+                 speedup: float, seed: int = 0, max_steps: int | None = None, position_interval_us: int = 50_000,
+                 companion_extra: list[str] | None = None, pilot_class: type = RecordingPilot):
+        out.mkdir(parents=True, exist_ok=True)
+        self.out = out
+        self.gcs_port, comp_port = unique_free_port(), unique_free_port()
+        depth_port = unique_free_port(socket.SOCK_DGRAM)
+        links = [f"tcpin:127.0.0.1:{self.gcs_port}", f"tcpin:127.0.0.1:{comp_port}"]
+        self.sitl = start_sitl(sitl_bin, out, map_path, speedup, seed, links, f"127.0.0.1:{depth_port}")
+        self.companion = None
+        self.pilot = None
+        try:
+            self.companion = start_companion(companion_bin, out, model, f"tcpout:127.0.0.1:{comp_port}",
+                                             f"127.0.0.1:{depth_port}", max_steps, companion_extra)
+            self.pilot = pilot_class(f"tcp:127.0.0.1:{self.gcs_port}")
+            if position_interval_us:
+                self.pilot.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+                                   position_interval_us)
+        except BaseException:
+            self.close()
+            raise
+        self.decision_log = out / "decisions.csv"
+
+    def decisions(self) -> list[dict]:
+        return decisions(self.decision_log)
+
+    def trajectory(self) -> list[dict]:
+        """The SITL's trajectory CSV rows so far (it flushes once a wall second; all of it after close)."""
+        files = sorted(self.out.glob("sitl-*.csv"))
+        return trajectory(files[-1]) if files else []
+
+    def panics(self) -> list[str]:
+        return [f"{p.name}: {line}" for p in (self.sitl, self.companion) if p is not None
+                for line in p.lines if "panicked" in line]
+
+    def close(self) -> None:
+        if self.pilot is not None:
+            self.pilot.close()
+        if self.companion is not None:
+            self.companion.stop()
+        self.sitl.stop()
+
+
 if __name__ == "__main__":
     sys.exit(main())

@@ -8,6 +8,7 @@
 #   scripts/validate.sh CHECKPOINT_DIR...        e.g. runs/NAME/snapshots/step-*
 #   scripts/validate.sh runs/A/snapshots/step-1700000+runs/B/snapshots/step-1725000
 #   ROOMS="2001 2002" TRIALS=20 SEED=11 scripts/validate.sh ...
+#   INVALID=0.1,0.2,0.2,0.02 scripts/validate.sh ...   # with invalid pixels (train eval --invalid)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/depthnav-target}"
@@ -22,6 +23,11 @@ SEED="${SEED:-$DEFAULT_SEED}"
 suffix=.validation
 [[ $ROOMS == "$DEFAULT_ROOMS" && $SEED == "$DEFAULT_SEED" ]] ||
   suffix+="-${ROOMS%% *}-${ROOMS##* }-s$SEED"
+invalid=()
+if [[ -n ${INVALID:-} ]]; then
+  invalid=(--invalid "$INVALID")
+  suffix+="-invalid"
+fi
 maps="maps/train.toml"
 for r in $ROOMS; do maps+=",room:$r"; done
 printf '%-48s %9s %12s %11s\n' candidate train rooms "room steps"
@@ -37,7 +43,7 @@ for candidate in "$@"; do
   mkdir -p "$out"
   "$T" export "${members[@]}" -o "$out/model.onnx" > /dev/null
   "$T" eval --model "$out/model.onnx" --maps "$maps" --trials "$TRIALS" --seed "$SEED" \
-    --out "$out" > "$out/eval.log"
+    "${invalid[@]}" --out "$out" > "$out/eval.log"
   python3 - "$candidate" "$out/eval.json" <<'PY'
 import json, sys
 maps = json.load(open(sys.argv[2]))["maps"]

@@ -53,9 +53,12 @@ def free_port(kind: int = socket.SOCK_STREAM) -> int:
         return s.getsockname()[1]
 
 
-def encode_depth_frame(counter: int, timestamp_us: int, width: int, height: int, depth_m) -> bytes:
+HOST_MONOTONIC_CLOCK = 1  # wire flags bit 0: the timestamp is this computer's CLOCK_MONOTONIC
+
+
+def encode_depth_frame(counter: int, timestamp_us: int, width: int, height: int, depth_m, flags: int = 0) -> bytes:
     """The contract's wire format (contract/src/wire.rs), written independently of the Rust encoder."""
-    header = b"DNDF" + struct.pack("<BBHHHIQ", 1, 1, width, height, 0, counter, timestamp_us)
+    header = b"DNDF" + struct.pack("<BBHHBBIQ", 1, 1, width, height, flags, 0, counter, timestamp_us)
     if isinstance(depth_m, (int, float)):
         pixels = struct.pack(f"<{width * height}f", *([float(depth_m)] * (width * height)))
     else:
@@ -65,21 +68,35 @@ def encode_depth_frame(counter: int, timestamp_us: int, width: int, height: int,
 
 
 class DepthCamera:
-    """Sends frames of a constant scene to the companion over UDP, stamped on a camera clock."""
+    """Sends frames of a nearly constant scene to the companion over UDP (one pixel flickers by a
+    millimetre, as a live camera's noise does, so the picture is never frozen), stamped on a camera
+    clock that steps 1/rate per frame; or, with `host_clock`, on this computer's CLOCK_MONOTONIC
+    minus `age_s` (a camera driver beside the companion, its frames `age_s` old)."""
 
-    def __init__(self, port: int, rate_hz: float = 15.0, speedup: float = 1.0, width: int = 64, height: int = 48):
+    def __init__(self, port: int, rate_hz: float = 15.0, speedup: float = 1.0, width: int = 64, height: int = 48,
+                 host_clock: bool = False):
         self.addr = ("127.0.0.1", port)
         self.rate_hz, self.speedup = rate_hz, speedup
         self.width, self.height = width, height
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.counter = 0
         self.timestamp_us = 1_000_000
+        self.host_clock, self.age_s = host_clock, 0.0
         self.depth = (3.0 + (__import__("numpy").arange(width * height) % 37) * 0.1).tolist()
+        self.flicker = True
 
     def send(self, frames: int) -> None:
         """Sends `frames` frames, 1/rate apart in camera time and 1/(rate*speedup) apart in wall time."""
         for _ in range(frames):
-            self.sock.sendto(encode_depth_frame(self.counter, self.timestamp_us, self.width, self.height, self.depth), self.addr)
+            depth = list(self.depth)
+            if self.flicker:
+                depth[0] += 0.001 * (self.counter % 7)
+            flags = 0
+            if self.host_clock:
+                flags = HOST_MONOTONIC_CLOCK
+                self.timestamp_us = int((time.monotonic() - self.age_s) * 1e6)
+            self.sock.sendto(encode_depth_frame(self.counter, self.timestamp_us, self.width, self.height, depth, flags),
+                             self.addr)
             self.counter += 1
             self.timestamp_us += int(round(1e6 / self.rate_hz))
             time.sleep(1.0 / (self.rate_hz * self.speedup))
@@ -201,6 +218,8 @@ def rig(companion_bin, models, tmp_path):
         "--model", str(models / "good.onnx"),
         "--decision-log", str(decisions),
         "--status-interval-s", "1",
+        # The fake camera's clock is not the fake autopilot's: frame age is tested on its own below.
+        "--max-frame-age-s", "0",
         log=stderr,
     )
     assert autopilot.wait_for("HEARTBEAT", lambda m: m.type == mavutil.mavlink.MAV_TYPE_ONBOARD_CONTROLLER, timeout=10), (
@@ -371,7 +390,8 @@ def test_udp_links_both_ways(companion_bin, models, tmp_path, autopilot_scheme, 
     autopilot = FakeAutopilot(port, autopilot_scheme)
     proc = start_companion(
         companion_bin, "--mavlink", f"{companion_scheme}:127.0.0.1:{port}", "--depth-listen",
-        f"127.0.0.1:{depth_port}", "--model", str(models / "good.onnx"), log=tmp_path / "companion.log",
+        f"127.0.0.1:{depth_port}", "--model", str(models / "good.onnx"), "--max-frame-age-s", "0",
+        log=tmp_path / "companion.log",
     )
     try:
         assert autopilot.wait_for("HEARTBEAT", lambda m: m.type == mavutil.mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
@@ -399,7 +419,7 @@ def test_recorded_flight_replays_to_the_same_decisions(companion_bin, models, tm
         autopilot.ready()
         log = tmp_path / f"{name}.csv"
         args = ["--mavlink", f"tcpout:127.0.0.1:{ap_port}", "--model", str(models / "good.onnx"),
-                "--decision-log", str(log), *extra]
+                "--decision-log", str(log), "--max-frame-age-s", "0", *extra]
         if send_frames:
             args += ["--depth-listen", f"127.0.0.1:{depth_port}"]
         proc = start_companion(companion_bin, *args, log=tmp_path / f"{name}.log")
@@ -424,3 +444,278 @@ def test_recorded_flight_replays_to_the_same_decisions(companion_bin, models, tm
     replayed = fly(["--replay", str(recording), "--replay-speed", "4"], False, "replay")
     assert 14 <= len(live) <= 16
     assert replayed == live
+
+
+class StallingAutopilot:
+    """A raw TCP "autopilot" (armed, GUIDED, ACTIVE heartbeats at 2 Hz on every connection) whose first
+    connection can stop reading while it keeps sending: a peer that hangs. SO_RCVBUF is set to the
+    minimum on the listening socket (inherited by accepted ones; Linux makes it 2304 bytes), so the
+    hung peer's kernel stops acknowledging after ~1 kB, about 3 s of the companion's traffic."""
+
+    def __init__(self, port: int):
+        self.listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.listener.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1024)
+        self.listener.bind(("127.0.0.1", port))
+        self.listener.listen(4)
+        self.listener.settimeout(0.1)
+        self.accepted = []  # wall time of each accept
+        self.received = []  # (wall time, connection index, message)
+        self.stalled = threading.Event()  # connection 0 stops reading
+        self.lock = threading.Lock()
+        self._stop = threading.Event()
+        self.threads = [threading.Thread(target=self._accept, daemon=True)]
+        self.threads[0].start()
+
+    def _accept(self) -> None:
+        while not self._stop.is_set():
+            try:
+                conn, _ = self.listener.accept()
+            except socket.timeout:
+                continue
+            with self.lock:
+                index = len(self.accepted)
+                self.accepted.append(time.monotonic())
+            for target in (self._beat, self._read):
+                t = threading.Thread(target=target, args=(conn, index), daemon=True)
+                t.start()
+                self.threads.append(t)
+
+    def _beat(self, conn: socket.socket, index: int) -> None:
+        mav = mavutil.mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+        base = CUSTOM | ARMED | mavutil.mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
+        while not self._stop.is_set():
+            beat = mav.heartbeat_encode(
+                mavutil.mavlink.MAV_TYPE_QUADROTOR, mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, GUIDED, ACTIVE
+            )
+            try:
+                conn.sendall(beat.pack(mav))
+            except OSError:
+                return  # reset by the companion
+            time.sleep(0.5)
+
+    def _read(self, conn: socket.socket, index: int) -> None:
+        parser = mavutil.mavlink.MAVLink(None)
+        parser.robust_parsing = True
+        conn.settimeout(0.05)
+        while not self._stop.is_set():
+            if index == 0 and self.stalled.is_set():
+                time.sleep(0.05)  # hung: reads nothing, the kernel buffers fill
+                continue
+            try:
+                data = conn.recv(4096)
+            except socket.timeout:
+                continue
+            except OSError:
+                return
+            if not data:
+                return
+            now = time.monotonic()
+            for msg in parser.parse_buffer(data) or []:
+                if msg.get_type() != "BAD_DATA":
+                    with self.lock:
+                        self.received.append((now, index, msg))
+
+    def messages(self, kind: str, connection: int, since: float = 0.0):
+        with self.lock:
+            return [m for t, i, m in self.received if i == connection and t >= since and m.get_type() == kind]
+
+    def wait_for(self, kind: str, connection: int, predicate=lambda m: True, timeout: float = 5.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(predicate(m) for m in self.messages(kind, connection)):
+                return True
+            time.sleep(0.02)
+        return False
+
+    def close(self) -> None:
+        self._stop.set()
+        for t in self.threads:
+            t.join(timeout=2)
+        self.listener.close()
+
+
+def test_a_peer_that_stops_reading_blocks_nothing_and_is_reconnected(companion_bin, models, tmp_path):
+    """No write blocks the control loop: a TCP autopilot that hangs (keeps sending heartbeats, stops
+    reading) leaves the loop deciding at 5 Hz; the companion gives the connection up within seconds
+    (not after its buffers fill, minutes at setpoint rates), reconnects, and sends again. The time to
+    reconnect is the hung peer's own receive buffer filling (~3 s here: those bytes are acknowledged,
+    the companion cannot tell), the 1 s stall limit and the 0.5 s reconnect delay."""
+    ap_port, depth_port = free_port(), free_port(socket.SOCK_DGRAM)
+    autopilot = StallingAutopilot(ap_port)
+    camera = DepthCamera(depth_port)
+    decisions, stderr = tmp_path / "decisions.csv", tmp_path / "companion.log"
+    args = ["--mavlink", f"tcpout:127.0.0.1:{ap_port}", "--depth-listen", f"127.0.0.1:{depth_port}",
+            "--model", str(models / "good.onnx"), "--decision-log", str(decisions), "--status-interval-s", "1"]
+    help_text = subprocess.run([str(companion_bin), "--help"], capture_output=True, text=True, timeout=30).stdout
+    if "--max-frame-age-s" in help_text:
+        args += ["--max-frame-age-s", "0"]  # the scripted camera's clock is not the autopilot's
+    proc = start_companion(companion_bin, *args, log=stderr)
+    streaming = threading.Event()
+
+    def stream() -> None:
+        while not streaming.is_set():
+            camera.depth[0] = 3.0 + (camera.counter % 7) * 0.1  # a live scene, not a frozen camera
+            camera.send(1)
+
+    camera_thread = threading.Thread(target=stream, daemon=True)
+    try:
+        is_onboard = lambda m: m.type == mavutil.mavlink.MAV_TYPE_ONBOARD_CONTROLLER  # noqa: E731
+        assert autopilot.wait_for("HEARTBEAT", 0, is_onboard, timeout=10), stderr.read_text()
+        camera_thread.start()
+        assert autopilot.wait_for("SET_POSITION_TARGET_LOCAL_NED", 0, lambda m: not is_stop(m), timeout=5), (
+            "not flying before the stall: " + stderr.read_text()
+        )
+
+        rows_before = len(decisions.read_text().splitlines()) - 1
+        t_stall = time.monotonic()
+        autopilot.stalled.set()
+        deadline = t_stall + 8
+        while len(autopilot.accepted) < 2 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert len(autopilot.accepted) >= 2, "no reconnection after the stall: " + stderr.read_text()
+        reconnect_s = autopilot.accepted[1] - t_stall
+        assert reconnect_s < 8, f"reconnected {reconnect_s:.1f} s after the stall"
+
+        time.sleep(max(0.0, t_stall + 4.0 - time.monotonic()))
+        rows = [line.split(",") for line in decisions.read_text().splitlines()[1:]]
+        during = [float(r[0]) for r in rows[max(0, rows_before - 1):]]
+        assert len(during) - 1 >= 15, f"{len(during) - 1} decisions in the 4 s after the stall"
+        gaps = [b - a for a, b in zip(during, during[1:])]
+        assert max(gaps) < 0.6, f"the loop stalled: {max(gaps):.2f} s between decisions"
+
+        assert autopilot.wait_for("HEARTBEAT", 1, is_onboard, timeout=3), "no heartbeat on the new connection"
+        assert autopilot.wait_for("SET_POSITION_TARGET_LOCAL_NED", 1, lambda m: not is_stop(m), timeout=3), (
+            "no setpoints on the new connection: " + stderr.read_text()
+        )
+    finally:
+        streaming.set()
+        if camera_thread.is_alive():
+            camera_thread.join(timeout=2)
+        code = stop_process(proc)
+        autopilot.close()
+    log = stderr.read_text()
+    assert code == 0, log
+    assert "peer stopped reading" in log, log
+    summary = [line for line in log.splitlines() if line.startswith("companion: link: sent")]
+    assert summary and " 0 connections broken" not in summary[-1], log
+    print(f"reconnected {reconnect_s:.2f} s after the stall; {summary[-1]}")
+
+
+# ---------------------------------------------------------------- depth checks (issue 11)
+
+
+def policy_setpoints(autopilot, since: float):
+    return [m for m in autopilot.messages("SET_POSITION_TARGET_LOCAL_NED", since) if not is_stop(m)]
+
+
+@pytest.mark.parametrize("blind", ["covered lens", "one side blind"])
+def test_a_blinded_camera_holds_and_resumes_only_after_a_run_of_good_frames(rig, blind):
+    autopilot, camera, _, _, _ = rig
+    autopilot.ready()
+    camera.send(15)
+    assert autopilot.wait_for("STATUSTEXT", lambda m: "flying policy" in m.text)
+    scene = list(camera.depth)
+    if blind == "covered lens":
+        camera.depth = [0.0] * len(scene)  # what a RealSense sends with a hand over it
+    else:
+        # The 20 left columns (31% of the frame, more than the 19-column body band) have no data.
+        camera.depth = [float("nan") if i % camera.width < 20 else d for i, d in enumerate(scene)]
+    t0 = time.monotonic()
+    camera.send(6)
+    text = autopilot.wait_for("STATUSTEXT", lambda m: "depth blind" in m.text, since=t0)
+    assert text is not None and text.severity == mavutil.mavlink.MAV_SEVERITY_WARNING
+    assert ("blind 100% band 100%" if blind == "covered lens" else "blind 31% band 100%") in text.text, text.text
+    assert autopilot.wait_for("SET_POSITION_TARGET_LOCAL_NED", is_stop, since=t0, timeout=2)
+    # Two good frames are not a run: still holding.
+    camera.depth = scene
+    camera.send(2)
+    time.sleep(0.3)
+    t_hold = time.monotonic()
+    assert autopilot.wait_for("SET_POSITION_TARGET_LOCAL_NED", is_stop, since=t_hold, timeout=2)
+    assert not policy_setpoints(autopilot, t0 + 0.2), "flew on between bad frames"
+    t_resume = time.monotonic()
+    camera.send(15)
+    assert autopilot.wait_for("STATUSTEXT", lambda m: "flying policy" in m.text, since=t_resume)
+    assert policy_setpoints(autopilot, t_resume)
+
+
+def test_a_frozen_camera_holds_until_the_picture_changes(rig):
+    autopilot, camera, _, _, _ = rig
+    autopilot.ready()
+    camera.send(15)
+    assert autopilot.wait_for("STATUSTEXT", lambda m: "flying policy" in m.text)
+    camera.flicker = False  # a hung driver: the same pixels, new counters and timestamps
+    t0 = time.monotonic()
+    camera.send(10)
+    text = autopilot.wait_for("STATUSTEXT", lambda m: "depth frozen" in m.text, since=t0)
+    assert text is not None, "a frozen picture was flown on"
+    assert autopilot.wait_for("SET_POSITION_TARGET_LOCAL_NED", is_stop, since=t0, timeout=2)
+    t_frozen = time.monotonic()
+    camera.send(10)
+    assert not policy_setpoints(autopilot, t_frozen), "resumed on the frozen picture"
+    camera.flicker = True
+    t_resume = time.monotonic()
+    camera.send(15)
+    assert autopilot.wait_for("STATUSTEXT", lambda m: "flying policy" in m.text, since=t_resume)
+
+
+def start_aged_companion(companion_bin, models, tmp_path, ap_port, depth_port):
+    """A companion with the default frame-age check (0.25 s), unlike the rig's."""
+    return start_companion(
+        companion_bin,
+        "--mavlink", f"tcpout:127.0.0.1:{ap_port}", "--depth-listen", f"127.0.0.1:{depth_port}",
+        "--model", str(models / "good.onnx"), "--decision-log", str(tmp_path / "decisions.csv"),
+        log=tmp_path / "companion.log",
+    )
+
+
+def test_frames_older_than_the_limit_hold_and_latency_is_logged_from_capture(companion_bin, models, tmp_path):
+    ap_port, depth_port = free_port(), free_port(socket.SOCK_DGRAM)
+    autopilot = FakeAutopilot(ap_port)
+    proc = start_aged_companion(companion_bin, models, tmp_path, ap_port, depth_port)
+    try:
+        assert autopilot.wait_for("HEARTBEAT", lambda m: m.type == mavutil.mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+                                  timeout=10), (tmp_path / "companion.log").read_text()
+        autopilot.ready()
+        camera = DepthCamera(depth_port, host_clock=True)  # a camera driver beside the companion
+        camera.age_s = 0.05
+        camera.send(15)
+        assert autopilot.wait_for("STATUSTEXT", lambda m: "flying policy" in m.text)
+        camera.age_s = 0.4  # frames that sat in a buffer
+        t0 = time.monotonic()
+        camera.send(12)  # the first 0.35 s of them are not newer than the last fresh one: "stale"
+        text = autopilot.wait_for("STATUSTEXT", lambda m: "ms old" in m.text, since=t0)
+        assert text is not None, "old frames were flown on"
+        age_ms = int(text.text.split("frame ")[1].split(" ms")[0])
+        assert 390 <= age_ms <= 500, text.text
+        assert not policy_setpoints(autopilot, t0 + 0.2)
+        camera.age_s = 0.05
+        t_resume = time.monotonic()
+        camera.send(15)
+        assert autopilot.wait_for("STATUSTEXT", lambda m: "flying policy" in m.text, since=t_resume)
+    finally:
+        stop_process(proc)
+        autopilot.close()
+    rows = fly.decisions(tmp_path / "decisions.csv")
+    latencies = [r["capture_to_setpoint_us"] for r in rows]
+    assert latencies and all(50_000 <= us < 150_000 for us in latencies), latencies
+
+
+def test_frames_on_the_autopilot_clock_hold_until_it_answers_timesync(companion_bin, models, tmp_path):
+    ap_port, depth_port = free_port(), free_port(socket.SOCK_DGRAM)
+    autopilot = FakeAutopilot(ap_port)  # never answers TIMESYNC
+    proc = start_aged_companion(companion_bin, models, tmp_path, ap_port, depth_port)
+    try:
+        assert autopilot.wait_for("HEARTBEAT", lambda m: m.type == mavutil.mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+                                  timeout=10)
+        autopilot.ready()
+        camera = DepthCamera(depth_port)
+        t0 = time.monotonic()
+        camera.send(20)
+        assert autopilot.wait_for("STATUSTEXT", lambda m: "time sync" in m.text, since=t0)
+        assert autopilot.wait_for("TIMESYNC", lambda m: m.tc1 == 0 and m.ts1 > 0, since=t0), "no TIMESYNC request"
+        assert not policy_setpoints(autopilot, t0)
+    finally:
+        stop_process(proc)
+        autopilot.close()

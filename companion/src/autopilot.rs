@@ -63,7 +63,8 @@ impl Autopilot {
         }
     }
 
-    fn is_target(&self, header: &MavHeader) -> bool {
+    /// Whether `header` is from the autopilot this companion commands.
+    pub fn is_target(&self, header: &MavHeader) -> bool {
         self.target
             .is_some_and(|(s, c)| u32::from(s) == header.system_id && c == header.component_id)
     }

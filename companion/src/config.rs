@@ -12,12 +12,16 @@ use depthnav_contract::link::LinkAddress;
 use depthnav_contract::wire::DEFAULT_DEPTH_PORT;
 use serde::Deserialize;
 
+use crate::depth_check::CheckConfig;
 use crate::messages::COMPANION_COMPONENT_ID;
 
 /// The autopilot link used when none is given: the SITL's companion port.
 pub const DEFAULT_MAVLINK: &str = "tcpout:127.0.0.1:5762";
 /// The model flown when none is given.
 pub const DEFAULT_MODEL: &str = "models/d3qn.onnx";
+/// The depth recording's default size cap, MB (10^6 bytes): 12,316-byte frames at 15 Hz are about
+/// 665 MB an hour, so about 1.5 h.
+pub const DEFAULT_RECORD_MAX_MB: u64 = 1024;
 
 /// depthnav companion: flies the D3QN depth policy over MAVLink.
 ///
@@ -48,9 +52,16 @@ pub struct Args {
     #[arg(long)]
     pub replay_speed: Option<f64>,
 
-    /// Record every valid received depth frame to this file (wire format, back to back).
+    /// Record every valid received depth frame to this file (wire format, back to back). `{start}`
+    /// in the path becomes the UTC start time (YYYYMMDDTHHMMSSZ); an existing file is never
+    /// overwritten (`.1`, `.2`, … are added before the extension).
     #[arg(long)]
     pub record_depth: Option<PathBuf>,
+
+    /// Stop recording depth frames (the flight goes on) before the file passes this many MB; 0 for
+    /// no cap [default: 1024, about 1.5 h of a 64x48 camera at 15 Hz].
+    #[arg(long)]
+    pub record_max_mb: Option<u64>,
 
     /// ONNX model: input float32 [N, 4, 24, 32], output float32 [N, 10] [default: models/d3qn.onnx].
     #[arg(long)]
@@ -73,7 +84,8 @@ pub struct Args {
     #[arg(long)]
     pub heartbeat_timeout_s: Option<f64>,
 
-    /// Write every decision (time, action, Q-values, latency) as CSV to this file.
+    /// Write every decision (time, action, Q-values, latency) as CSV to this file (`{start}` and
+    /// never overwriting, as for record_depth).
     #[arg(long)]
     pub decision_log: Option<PathBuf>,
 
@@ -92,6 +104,33 @@ pub struct Args {
     /// Seconds between status lines on stderr; 0 for none [default: 5].
     #[arg(long)]
     pub status_interval_s: Option<f64>,
+
+    // Depth checks (docs/companion.md, "Depth checks").
+    /// Oldest frame flown on, seconds since capture on the frame's clock (the autopilot's, through
+    /// TIMESYNC, or this computer's CLOCK_MONOTONIC); 0 = no age check [default: 0.25].
+    #[arg(long)]
+    pub max_frame_age_s: Option<f64>,
+
+    /// Hold when more than this share of the frame's pixels, or of any band of columns as wide as
+    /// the body at 1 m, is invalid (0 or NaN) [default: 0.4].
+    #[arg(long)]
+    pub max_invalid_share: Option<f32>,
+
+    /// Width of the vehicle, m, for the invalid-pixel band [default: 0.6].
+    #[arg(long)]
+    pub body_width_m: Option<f32>,
+
+    /// The depth camera's horizontal field of view, degrees [default: 90].
+    #[arg(long)]
+    pub camera_hfov_deg: Option<f32>,
+
+    /// Identical frames in a row, while flying, that mean a frozen camera; 0 = no check [default: 5].
+    #[arg(long)]
+    pub frozen_frames: Option<u32>,
+
+    /// Good frames in a row that end a hold for an unfit frame [default: 5].
+    #[arg(long)]
+    pub resume_good_frames: Option<u32>,
 }
 
 /// The companion's settings, complete and checked.
@@ -101,8 +140,10 @@ pub struct Settings {
     pub mavlink: LinkAddress,
     /// Where depth frames come from.
     pub depth: DepthInput,
-    /// Record valid depth frames here.
+    /// Record valid depth frames here (a template: `{start}` not yet expanded).
     pub record_depth: Option<PathBuf>,
+    /// Size cap of the depth recording, bytes (None: no cap).
+    pub record_max_bytes: Option<u64>,
     /// ONNX model path.
     pub model: PathBuf,
     /// Camera-time seconds between decisions.
@@ -113,7 +154,7 @@ pub struct Settings {
     pub frame_timeout: Duration,
     /// Heartbeat age that counts as lost.
     pub heartbeat_timeout: Duration,
-    /// CSV decision log path.
+    /// CSV decision log path (a template, as `record_depth`).
     pub decision_log: Option<PathBuf>,
     /// Decision budget.
     pub max_steps: Option<u64>,
@@ -123,6 +164,10 @@ pub struct Settings {
     pub component_id: u8,
     /// Status line interval (None: silent).
     pub status_interval: Option<Duration>,
+    /// Depth checks' thresholds.
+    pub checks: CheckConfig,
+    /// Good frames in a row that end a hold for an unfit frame.
+    pub resume_good_frames: u32,
 }
 
 /// Where depth frames come from.
@@ -186,6 +231,7 @@ impl Args {
             replay: over.replay.or(self.replay),
             replay_speed: over.replay_speed.or(self.replay_speed),
             record_depth: over.record_depth.or(self.record_depth),
+            record_max_mb: over.record_max_mb.or(self.record_max_mb),
             model: over.model.or(self.model),
             policy_period_s: over.policy_period_s.or(self.policy_period_s),
             hold_altitude_m: over.hold_altitude_m.or(self.hold_altitude_m),
@@ -196,6 +242,12 @@ impl Args {
             system_id: over.system_id.or(self.system_id),
             component_id: over.component_id.or(self.component_id),
             status_interval_s: over.status_interval_s.or(self.status_interval_s),
+            max_frame_age_s: over.max_frame_age_s.or(self.max_frame_age_s),
+            max_invalid_share: over.max_invalid_share.or(self.max_invalid_share),
+            body_width_m: over.body_width_m.or(self.body_width_m),
+            camera_hfov_deg: over.camera_hfov_deg.or(self.camera_hfov_deg),
+            frozen_frames: over.frozen_frames.or(self.frozen_frames),
+            resume_good_frames: over.resume_good_frames.or(self.resume_good_frames),
         }
     }
 
@@ -210,6 +262,7 @@ impl Args {
 
     /// Fills in defaults and checks every value.
     pub fn resolve(self) -> Result<Settings, ConfigError> {
+        let checks = self.depth_checks()?;
         let mavlink_text = self.mavlink.as_deref().unwrap_or(DEFAULT_MAVLINK);
         let mavlink = mavlink_text
             .parse::<LinkAddress>()
@@ -251,6 +304,10 @@ impl Args {
             mavlink,
             depth,
             record_depth: self.record_depth,
+            record_max_bytes: match self.record_max_mb.unwrap_or(DEFAULT_RECORD_MAX_MB) {
+                0 => None,
+                mb => Some(mb.saturating_mul(1_000_000)),
+            },
             model: self.model.unwrap_or_else(|| PathBuf::from(DEFAULT_MODEL)),
             policy_period_s: positive(
                 "policy_period_s",
@@ -270,6 +327,37 @@ impl Args {
             system_id: self.system_id.unwrap_or(1),
             component_id: self.component_id.unwrap_or(COMPANION_COMPONENT_ID),
             status_interval: (status > 0.0).then(|| Duration::from_secs_f64(status)),
+            checks,
+            resume_good_frames: self.resume_good_frames.unwrap_or(5).max(1),
+        })
+    }
+
+    fn depth_checks(&self) -> Result<CheckConfig, ConfigError> {
+        let share = self.max_invalid_share.unwrap_or(0.4);
+        if !(0.0..=1.0).contains(&share) {
+            return Err(ConfigError::Invalid {
+                name: "max_invalid_share",
+                message: format!("{share} is not a share between 0 and 1"),
+            });
+        }
+        let body = self.body_width_m.unwrap_or(0.6);
+        let hfov = self.camera_hfov_deg.unwrap_or(90.0);
+        let body_ok = body.is_finite() && body > 0.0;
+        let hfov_ok = hfov > 0.0 && hfov < 180.0;
+        if !body_ok || !hfov_ok {
+            return Err(ConfigError::Invalid {
+                name: "body_width_m",
+                message: format!("body {body} m with a {hfov}° camera: need > 0 m and 0–180°"),
+            });
+        }
+        Ok(CheckConfig {
+            max_frame_age_s: positive_or_zero(
+                "max_frame_age_s",
+                self.max_frame_age_s.unwrap_or(0.25),
+            )?,
+            max_invalid_share: share,
+            band_fraction: CheckConfig::band_fraction(body, hfov),
+            frozen_frames: self.frozen_frames.unwrap_or(5),
         })
     }
 }
@@ -306,6 +394,22 @@ mod tests {
         assert!((s.policy_period_s - 0.2).abs() < 1e-6);
         assert_eq!(s.frame_timeout, Duration::from_millis(500));
         assert_eq!(s.component_id, 191);
+        assert_eq!(s.checks.max_frame_age_s, 0.25);
+        assert_eq!(s.checks.max_invalid_share, 0.4);
+        assert!((s.checks.band_fraction - 0.3).abs() < 1e-6);
+        assert_eq!((s.checks.frozen_frames, s.resume_good_frames), (5, 5));
+        let e = flags(&["--max-invalid-share", "1.5"]).resolve().unwrap_err();
+        assert!(e.to_string().starts_with("setting max_invalid_share:"), "{e}");
+        let off = flags(&["--max-frame-age-s", "0"]).resolve().unwrap();
+        assert_eq!(off.checks.max_frame_age_s, 0.0);
+    }
+
+    #[test]
+    fn record_cap_defaults_to_1024_mb_and_zero_means_none() {
+        assert_eq!(flags(&[]).resolve().unwrap().record_max_bytes, Some(1_024_000_000));
+        assert_eq!(flags(&["--record-max-mb", "0"]).resolve().unwrap().record_max_bytes, None);
+        let s = toml::from_str::<Args>("record_max_mb = 5").unwrap().resolve().unwrap();
+        assert_eq!(s.record_max_bytes, Some(5_000_000));
     }
 
     #[test]

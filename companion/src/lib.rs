@@ -7,6 +7,8 @@
 //! - [`model`]: the ONNX Q-network, loaded and checked once.
 //! - [`source`]: depth sources (UDP stream, recorded file) and the recorder.
 //! - [`pacing`]: which frames the policy decides on, by the frames' timestamps.
+//! - [`depth_check`]: whether a well-formed frame is fit to fly on (age, invalid pixels, frozen).
+//! - [`clock`]: the autopilot's clock through TIMESYNC, for frame age.
 //! - [`safety`]: the supervisor state machine (fly / stop / silent).
 //! - [`autopilot`]: the autopilot's state from its heartbeat.
 //! - [`messages`]: heartbeat, STATUSTEXT and the BODY_NED velocity setpoint.
@@ -16,8 +18,10 @@
 #![warn(missing_docs)]
 
 pub mod autopilot;
+pub mod clock;
 pub mod config;
 pub mod decision_log;
+pub mod depth_check;
 pub mod link;
 pub mod messages;
 pub mod model;

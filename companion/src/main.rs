@@ -28,13 +28,13 @@ fn main() -> ExitCode {
     match run(&settings, &SHUTDOWN) {
         Ok(summary) => {
             eprintln!(
-                "companion: stopped after {} decisions, {} stops; {} frames, {} dropped ({} truncated); {} sends failed",
+                "companion: stopped after {} decisions, {} stops; {} frames, {} dropped ({} truncated); {} messages not sent",
                 summary.steps,
                 summary.stops,
                 summary.frames.frames,
                 summary.frames.invalid,
                 summary.frames.truncated,
-                summary.send_failures
+                summary.link.not_sent()
             );
             ExitCode::SUCCESS
         }

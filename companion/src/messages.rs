@@ -6,7 +6,7 @@ use depthnav_contract::frames::flu_frd;
 use mavlink::dialects::common::{
     COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavFrame, MavMessage, MavModeFlag,
     MavSeverity, MavState, MavType, PositionTargetTypemask, SET_POSITION_TARGET_LOCAL_NED_DATA,
-    STATUSTEXT_DATA,
+    STATUSTEXT_DATA, TIMESYNC_DATA,
 };
 use num_traits::FromPrimitive;
 
@@ -41,6 +41,17 @@ impl BodyVelocity {
         let [_, _, yaw_rate_cw_rps] = flu_frd([0.0, 0.0, action.yaw_rate_rps]);
         Self { forward_mps, right_mps, down_mps, yaw_rate_cw_rps }
     }
+}
+
+/// A TIMESYNC request stamped `local_ns` (this side's clock): the autopilot answers with its own
+/// time in `tc1` and `ts1` echoed (crate::clock).
+pub fn timesync_request(local_ns: i64, target: (u8, u8)) -> MavMessage {
+    MavMessage::TIMESYNC(TIMESYNC_DATA {
+        tc1: 0,
+        ts1: local_ns,
+        target_system: target.0,
+        target_component: target.1,
+    })
 }
 
 /// SET_POSITION_TARGET_LOCAL_NED in BODY_NED with velocity + yaw rate (type_mask 1479).

@@ -3,22 +3,29 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use depthnav_contract::{ACTIONS, FrameStack, NUM_ACTIONS, ObservationSpec, action::argmax};
+use depthnav_contract::{
+    ACTIONS, FrameClock, FrameStack, NUM_ACTIONS, ObservationSpec, action::argmax,
+};
 
 use crate::autopilot::Autopilot;
+use crate::clock::{VehicleClock, host_monotonic_us};
 use crate::config::{DepthInput, Settings};
-use crate::decision_log::{Decision, DecisionLog};
-use crate::link::{self, LinkEvent, LinkWriter};
+use crate::decision_log::{Decision, DecisionLog, expand_start};
+use crate::depth_check::{DepthChecks, Scene};
+use crate::link::{self, LinkEvent, LinkStats, LinkWriter};
 use crate::messages::{self, BodyVelocity};
 use crate::model::{ModelError, QNetwork};
-use crate::safety::{Change, Command, Event, State, Supervisor};
+use crate::safety::{Change, Command, Event, Hold, State, Supervisor};
 use crate::source::{DepthSource, Recorder, ReplaySource, SourceEvent, SourceStats, UdpSource};
 
 /// Longest the loop blocks on the depth source, so heartbeats and stops stay on time.
 const POLL: Duration = Duration::from_millis(20);
 const HEARTBEAT_PERIOD: Duration = Duration::from_secs(1);
+/// TIMESYNC requests: quickly until the autopilot's clock is known, then to follow it.
+const TIMESYNC_PERIOD_UNSYNCED: Duration = Duration::from_millis(200);
+const TIMESYNC_PERIOD: Duration = Duration::from_millis(500);
 /// How often to (re)ask for the telemetry the companion uses while it is not arriving.
-const STREAM_REQUEST_PERIOD: Duration = Duration::from_secs(5);
+const STREAM_REQUEST_PERIOD: Duration = Duration::from_secs(1);
 /// Vertical speed limit and gain of the optional altitude hold.
 const ALTITUDE_MAX_MPS: f32 = 0.3;
 const ALTITUDE_GAIN_PER_S: f32 = 0.8;
@@ -53,8 +60,8 @@ pub struct Summary {
     pub stops: u64,
     /// Depth frames delivered and dropped.
     pub frames: SourceStats,
-    /// Messages that could not be sent (link down).
-    pub send_failures: u64,
+    /// What became of the messages sent to the autopilot, and of its connections.
+    pub link: LinkStats,
 }
 
 /// Loads everything, then flies until `shutdown` is set. Start-up failures return at once, before
@@ -68,15 +75,29 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
         settings.model.display(),
         network.node_count()
     );
+    // `{start}` in the output paths: this run's UTC start time.
+    let started = std::time::SystemTime::now();
     let mut source: Box<dyn DepthSource> = match &settings.depth {
         DepthInput::Udp(addr) => {
             let mut udp =
                 UdpSource::bind(*addr).map_err(io_err(format!("depth source udp {addr}")))?;
-            if let Some(path) = &settings.record_depth {
-                udp = udp.record_to(
-                    Recorder::create(path)
-                        .map_err(io_err(format!("recording {}", path.display())))?,
-                );
+            if let Some(template) = &settings.record_depth {
+                let path = expand_start(template, started);
+                let recorder = Recorder::create(&path)
+                    .map_err(io_err(format!("recording {}", path.display())))?
+                    .with_max_bytes(settings.record_max_bytes);
+                match settings.record_max_bytes {
+                    Some(max) => eprintln!(
+                        "companion: recording depth frames to {} (up to {} MB)",
+                        recorder.path().display(),
+                        max / 1_000_000
+                    ),
+                    None => eprintln!(
+                        "companion: recording depth frames to {} (no size cap)",
+                        recorder.path().display()
+                    ),
+                }
+                udp = udp.record_to(recorder);
             }
             eprintln!(
                 "companion: depth frames on udp {}",
@@ -93,10 +114,13 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
         }
     };
     let mut log = match &settings.decision_log {
-        Some(path) => Some(
-            DecisionLog::create(path)
-                .map_err(io_err(format!("decision log {}", path.display())))?,
-        ),
+        Some(template) => {
+            let path = expand_start(template, started);
+            let log = DecisionLog::create(&path)
+                .map_err(io_err(format!("decision log {}", path.display())))?;
+            eprintln!("companion: decision log {}", log.path().display());
+            Some(log)
+        }
         None => None,
     };
     let (mut writer, events) =
@@ -110,7 +134,16 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
     let start = Instant::now();
     let seconds = |t: Instant| t.duration_since(start).as_secs_f64();
     let frame_timeout_s = settings.frame_timeout.as_secs_f64();
-    let mut supervisor = Supervisor::new(frame_timeout_s);
+    let mut supervisor = Supervisor::new(frame_timeout_s, settings.resume_good_frames);
+    let mut check_config = settings.checks;
+    if !source.is_live() && check_config.max_frame_age_s > 0.0 {
+        // A recording's timestamps are from its flight: age means nothing on replay.
+        eprintln!("companion: replay: frame age not checked");
+        check_config.max_frame_age_s = 0.0;
+    }
+    let mut checks = DepthChecks::new(check_config);
+    let mut vehicle_clock = VehicleClock::new();
+    let mut next_timesync = start;
     let mut pacer = crate::pacing::Pacer::new(settings.policy_period_s);
     let mut stack = FrameStack::new(spec);
     let mut observation = vec![0.0f32; spec.observation_len()];
@@ -145,6 +178,18 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
         while let Ok(event) = events.try_recv() {
             match event {
                 LinkEvent::Message(header, msg) => {
+                    if let mavlink::dialects::common::MavMessage::TIMESYNC(t) = &*msg
+                        && t.tc1 != 0
+                        && autopilot.is_target(&header)
+                    {
+                        // Our request's send time comes back in ts1 (ns since `start`).
+                        let sent_s = t.ts1 as f64 * 1e-9;
+                        vehicle_clock.on_round_trip(
+                            sent_s,
+                            seconds(Instant::now()),
+                            t.tc1 as f64 * 1e-9,
+                        );
+                    }
                     autopilot.on_message(&header, &msg, Instant::now())
                 }
                 LinkEvent::Up(name) => eprintln!("companion: link up ({name})"),
@@ -174,6 +219,15 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
             }
             next_stream_request = now + STREAM_REQUEST_PERIOD;
         }
+        if check_config.max_frame_age_s > 0.0
+            && now >= next_timesync
+            && let Some(target) = autopilot.target
+        {
+            let local_ns = now.duration_since(start).as_nanos() as i64;
+            writer.send(&messages::timesync_request(local_ns.max(1), target));
+            let synced = vehicle_clock.rate().is_some();
+            next_timesync = now + if synced { TIMESYNC_PERIOD } else { TIMESYNC_PERIOD_UNSYNCED };
+        }
         if now >= next_heartbeat {
             writer.send(&messages::heartbeat(supervisor.command() != Command::Silent));
             next_heartbeat = (next_heartbeat + HEARTBEAT_PERIOD).max(now);
@@ -194,14 +248,18 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
         }
         if now >= next_status {
             let s = source.stats();
+            let l = writer.stats();
             eprintln!(
-                "companion: {:?}; autopilot {}; steps {}, stops {}; frames {} ok {} bad",
+                "companion: {:?}; autopilot {}; steps {}, stops {}; frames {} ok {} bad; link sent {}, not sent {}, broken {}",
                 supervisor.state(),
                 autopilot.describe(),
                 summary.steps,
                 summary.stops,
                 s.frames,
-                s.invalid
+                s.invalid,
+                l.sent,
+                l.not_sent(),
+                l.broken_connections
             );
             next_status = now + settings.status_interval.unwrap_or(Duration::MAX / 4);
         }
@@ -222,8 +280,15 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
         match event {
             SourceEvent::Frame(received) => {
                 let ts = received.frame.timestamp_us;
-                let out =
-                    supervisor.handle(Event::Frame { timestamp_us: ts }, seconds(received.at));
+                let age_s = frame_age_s(&received.frame, &vehicle_clock, seconds(received.at));
+                let scene = match supervisor.state() {
+                    State::Flying => Scene::Moving,
+                    State::Holding(Hold::Frozen) => Scene::HeldFrozen,
+                    _ => Scene::Still,
+                };
+                let check = checks.check(&received.frame.image, age_s, scene);
+                let out = supervisor
+                    .handle(Event::Frame { timestamp_us: ts, check }, seconds(received.at));
                 on_change(out.change, &mut writer, &mut stack, &mut pacer, &mut next_stop);
                 let Some(target) = autopilot.target else { continue };
                 if !out.use_frame || !pacer.is_decision(ts) {
@@ -256,6 +321,9 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                 let velocity = BodyVelocity::from_action(&ACTIONS[action], down);
                 writer.send(&messages::setpoint(&velocity, target, millis(start)));
                 let frame_to_setpoint_us = received.at.elapsed().as_micros() as u64;
+                let capture_to_setpoint_us =
+                    frame_age_s(&received.frame, &vehicle_clock, seconds(Instant::now()))
+                        .map(|age| (age.max(0.0) * 1e6) as u64);
                 summary.steps += 1;
                 if let Some(l) = &mut log {
                     let decision = Decision {
@@ -266,6 +334,7 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                         q,
                         inference_us,
                         frame_to_setpoint_us,
+                        capture_to_setpoint_us,
                     };
                     if let Err(e) = l.write(&decision) {
                         eprintln!("companion: decision log: {e} (logging stopped)");
@@ -299,9 +368,28 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
         writer.send(&messages::setpoint(&BodyVelocity::STOP, target, millis(start)));
         writer.send(&messages::statustext(4, "Companion: shutting down, stop"));
     }
+    // The writer thread sends the last stop before the process exits.
+    if !writer.flush(Duration::from_secs(1)) {
+        eprintln!("companion: link: the last messages were not written within 1 s");
+    }
     summary.frames = source.stats();
-    summary.send_failures = writer.dropped;
+    summary.link = writer.stats();
+    eprintln!("companion: link: {}", summary.link);
     Ok(summary)
+}
+
+/// How long ago `frame` was captured, seconds on its own clock, seen at local time `at_s`; `None`
+/// while the autopilot's clock is unknown.
+fn frame_age_s(
+    frame: &depthnav_contract::DepthFrame,
+    vehicle_clock: &VehicleClock,
+    at_s: f64,
+) -> Option<f64> {
+    let captured_s = frame.timestamp_us as f64 * 1e-6;
+    match frame.clock {
+        FrameClock::Autopilot => vehicle_clock.remote_now(at_s).map(|now| now - captured_s),
+        FrameClock::HostMonotonic => Some(host_monotonic_us() as f64 * 1e-6 - captured_s),
+    }
 }
 
 /// Milliseconds since `start`, for time_boot_ms.

@@ -13,7 +13,8 @@ const WAIT: Duration = Duration::from_secs(2);
 
 fn frame(counter: u32, timestamp_us: u64) -> DepthFrame {
     let data = (0..64 * 48).map(|i| 0.5 + (i % 97) as f32 * 0.1 + counter as f32).collect();
-    DepthFrame { counter, timestamp_us, image: DepthImage { width: 64, height: 48, data } }
+    let image = DepthImage { width: 64, height: 48, data };
+    DepthFrame { counter, timestamp_us, clock: Default::default(), image }
 }
 
 fn encoded(f: &DepthFrame) -> Vec<u8> {

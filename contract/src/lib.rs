@@ -19,5 +19,7 @@ pub mod observation;
 pub mod wire;
 
 pub use action::{ACTIONS, Action, NUM_ACTIONS, POLICY_PERIOD_S};
-pub use observation::{DepthImage, FrameStack, ObservationSpec};
-pub use wire::{DepthFrame, WireError};
+pub use observation::{
+    DepthImage, FrameStack, INVALID_NORMALISED, InvalidShares, ObservationSpec, Pixel,
+};
+pub use wire::{DepthFrame, FrameClock, WireError};

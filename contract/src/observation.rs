@@ -1,6 +1,21 @@
 //! The observation pipeline: depth image (metres) → normalised, downsized frame → stack of the last
 //! [`ObservationSpec::stack`] frames, taken at the policy rate. The network's input is
 //! `[N, stack, height, width]` float32, oldest frame first.
+//!
+//! # What a pixel can say
+//! A depth camera reports three different things, and the pipeline keeps them apart
+//! ([`Pixel::classify`]):
+//! - a **depth** (finite, > 0): something is there, this far along the optical axis;
+//! - **beyond range** (+∞, or ≥ the camera's maximum): the sensor saw nothing within its range —
+//!   free space as far as it can tell, read as far (1.0);
+//! - **invalid** (0, negative, NaN): no data — nearer than the camera's minimum range, a covered or
+//!   dazzled lens, no texture. Unknown is never free space: a pooled pixel that is at least half
+//!   invalid reads as [`INVALID_NORMALISED`] (0.0), nearer than any valid depth; the rest of a
+//!   block's invalid pixels are ignored, so scattered holes do not blind the network.
+
+/// What the network sees for a pooled pixel with no data: 0.0, below every valid depth
+/// (`min_depth_m / max_depth_m`, 0.01 by default), so "unknown" reads as "blocked".
+pub const INVALID_NORMALISED: f32 = 0.0;
 
 /// A depth image in metres, row-major, top row first, planar depth (distance along the optical axis).
 #[derive(Debug, Clone, PartialEq)]
@@ -9,7 +24,7 @@ pub struct DepthImage {
     pub width: usize,
     /// Rows.
     pub height: usize,
-    /// `width * height` depths in metres; non-finite or ≤ 0 means "no return".
+    /// `width * height` depths in metres: +∞ = beyond range; 0, negative or NaN = invalid (no data).
     pub data: Vec<f32>,
 }
 
@@ -17,6 +32,73 @@ impl DepthImage {
     /// An image filled with one depth.
     pub fn filled(width: usize, height: usize, depth_m: f32) -> Self {
         Self { width, height, data: vec![depth_m; width * height] }
+    }
+
+    /// The share of invalid pixels in the whole image and in the worst band of `band_columns`
+    /// adjacent columns (all rows): what the companion's supervisor holds on.
+    pub fn invalid_shares(&self, band_columns: usize) -> InvalidShares {
+        let (w, h) = (self.width, self.height);
+        if w == 0 || h == 0 || self.data.len() != w * h {
+            return InvalidShares { frame: 1.0, worst_band: 1.0 };
+        }
+        let mut per_column = vec![0usize; w];
+        for row in self.data.chunks_exact(w) {
+            for (count, &d) in per_column.iter_mut().zip(row) {
+                *count += usize::from(Pixel::is_invalid(d));
+            }
+        }
+        let total: usize = per_column.iter().sum();
+        let band = band_columns.clamp(1, w);
+        let mut in_band: usize = per_column[..band].iter().sum();
+        let mut worst = in_band;
+        for c in band..w {
+            in_band = in_band + per_column[c] - per_column[c - band];
+            worst = worst.max(in_band);
+        }
+        InvalidShares {
+            frame: total as f32 / (w * h) as f32,
+            worst_band: worst as f32 / (band * h) as f32,
+        }
+    }
+}
+
+/// Shares of invalid pixels in a depth image ([`DepthImage::invalid_shares`]), 0–1.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InvalidShares {
+    /// Over the whole image.
+    pub frame: f32,
+    /// Over the band of columns with the most invalid pixels.
+    pub worst_band: f32,
+}
+
+/// One raw depth value, classified.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Pixel {
+    /// A depth, metres (finite, > 0).
+    Depth(f32),
+    /// Nothing within the sensor's range (+∞).
+    BeyondRange,
+    /// No data (0, negative, NaN).
+    Invalid,
+}
+
+impl Pixel {
+    /// Classifies a raw depth in metres as the wire format defines it.
+    #[inline]
+    pub fn classify(depth_m: f32) -> Self {
+        if depth_m.is_nan() || depth_m <= 0.0 {
+            Self::Invalid
+        } else if depth_m == f32::INFINITY {
+            Self::BeyondRange
+        } else {
+            Self::Depth(depth_m)
+        }
+    }
+
+    /// Whether a raw depth carries no data.
+    #[inline]
+    pub fn is_invalid(depth_m: f32) -> bool {
+        depth_m.is_nan() || depth_m <= 0.0
     }
 }
 
@@ -31,7 +113,7 @@ pub struct ObservationSpec {
     pub stack: usize,
     /// Depths below this (m) read as this: nearer than the camera can see is still near.
     pub min_depth_m: f32,
-    /// Depths above this (m), and pixels with no return, read as this.
+    /// Depths above this (m), and beyond-range pixels, read as this (1.0 after normalisation).
     pub max_depth_m: f32,
 }
 
@@ -61,21 +143,23 @@ impl ObservationSpec {
         [1, self.stack, self.height, self.width]
     }
 
-    /// Normalises one depth in metres to (0, 1]: clamp to [min, max], divide by max. No return → 1.
+    /// Normalises one raw depth in metres: a depth is clamped to [min, max] and divided by max, so
+    /// it lands in [min/max, 1]; beyond range is 1.0; invalid (no data) is [`INVALID_NORMALISED`].
     #[inline]
     pub fn normalise(&self, depth_m: f32) -> f32 {
-        // NaN fails this test too: no return.
-        if depth_m.is_nan() || depth_m <= 0.0 || depth_m.is_infinite() {
-            return 1.0;
+        match Pixel::classify(depth_m) {
+            Pixel::Depth(d) => d.clamp(self.min_depth_m, self.max_depth_m) / self.max_depth_m,
+            Pixel::BeyondRange => 1.0,
+            Pixel::Invalid => INVALID_NORMALISED,
         }
-        depth_m.clamp(self.min_depth_m, self.max_depth_m) / self.max_depth_m
     }
 
     /// Downsizes `image` to the spec's size and normalises it into `out` (`frame_len` floats).
     ///
-    /// Each output pixel is the *nearest* depth of the source pixels it covers (min-pooling), so a
-    /// thin pole that falls between output pixels does not vanish. Works for any source size at
-    /// least as large as the output.
+    /// Each output pixel is the *nearest* valid depth of the source pixels it covers (min-pooling),
+    /// so a thin pole that falls between output pixels does not vanish. If at least half of the
+    /// block is invalid, the output is [`INVALID_NORMALISED`]: unknown reads as blocked, never as
+    /// far (see the module doc). Works for any source size at least as large as the output.
     pub fn process(&self, image: &DepthImage, out: &mut [f32]) -> Result<(), ObservationError> {
         if image.width < self.width || image.height < self.height {
             return Err(ObservationError::TooSmall {
@@ -95,13 +179,20 @@ impl ObservationSpec {
             for ox in 0..self.width {
                 let (x0, x1) = (ox * image.width / self.width, (ox + 1) * image.width / self.width);
                 let mut nearest = 1.0f32;
+                let mut invalid = 0usize;
                 for y in y0..y1 {
                     let row = &image.data[y * image.width..(y + 1) * image.width];
                     for &d in &row[x0..x1] {
-                        nearest = nearest.min(self.normalise(d));
+                        if Pixel::is_invalid(d) {
+                            invalid += 1;
+                        } else {
+                            nearest = nearest.min(self.normalise(d));
+                        }
                     }
                 }
-                out[oy * self.width + ox] = nearest;
+                let pixels = (y1 - y0) * (x1 - x0);
+                out[oy * self.width + ox] =
+                    if 2 * invalid >= pixels { INVALID_NORMALISED } else { nearest };
             }
         }
         Ok(())
@@ -197,14 +288,55 @@ mod tests {
     }
 
     #[test]
-    fn normalise_clamps_and_treats_no_return_as_far() {
+    fn normalise_clamps_reads_beyond_range_as_far_and_invalid_as_blocked() {
         let s = spec();
         assert_eq!(s.normalise(5.0), 0.5);
         assert_eq!(s.normalise(0.01), 0.01);
         assert_eq!(s.normalise(50.0), 1.0);
-        assert_eq!(s.normalise(f32::NAN), 1.0);
-        assert_eq!(s.normalise(0.0), 1.0);
         assert_eq!(s.normalise(f32::INFINITY), 1.0);
+        for invalid in [0.0, -0.0, -1.0, f32::NAN, f32::NEG_INFINITY] {
+            assert_eq!(s.normalise(invalid), INVALID_NORMALISED, "{invalid}");
+        }
+        assert!(INVALID_NORMALISED < s.normalise(0.0001), "invalid is nearer than any depth");
+    }
+
+    #[test]
+    fn a_blinded_camera_reads_as_blocked_not_as_free_space() {
+        let s = spec();
+        let mut out = vec![0.5; 4];
+        s.process(&DepthImage::filled(4, 4, 0.0), &mut out).unwrap();
+        assert_eq!(out, vec![INVALID_NORMALISED; 4]);
+        s.process(&DepthImage::filled(4, 4, f32::NAN), &mut out).unwrap();
+        assert_eq!(out, vec![INVALID_NORMALISED; 4]);
+    }
+
+    #[test]
+    fn a_mostly_invalid_block_is_blocked_a_scattered_hole_is_ignored() {
+        let s = spec();
+        let mut img = DepthImage::filled(4, 4, 8.0);
+        img.data[0] = 0.0; // one of four pixels in the top-left block: ignored
+        img.data[2] = 0.0; // two of four in the top-right block: blocked
+        img.data[3] = f32::NAN;
+        img.data[8] = f32::INFINITY; // beyond range is far, not invalid
+        let mut out = vec![0.0; 4];
+        s.process(&img, &mut out).unwrap();
+        assert_eq!(out, vec![0.8, INVALID_NORMALISED, 0.8, 0.8]);
+    }
+
+    #[test]
+    fn invalid_shares_find_the_worst_band() {
+        let mut img = DepthImage::filled(8, 2, 3.0);
+        for row in 0..2 {
+            img.data[row * 8 + 6] = 0.0;
+            img.data[row * 8 + 7] = f32::NAN;
+        }
+        img.data[0] = f32::INFINITY; // beyond range is not invalid
+        let shares = img.invalid_shares(2);
+        assert_eq!(shares.frame, 4.0 / 16.0);
+        assert_eq!(shares.worst_band, 1.0);
+        assert_eq!(img.invalid_shares(4).worst_band, 0.5);
+        assert_eq!(DepthImage::filled(8, 2, 0.0).invalid_shares(3).frame, 1.0);
+        assert_eq!(DepthImage::filled(8, 2, 2.0).invalid_shares(100).worst_band, 0.0);
     }
 
     #[test]

@@ -9,12 +9,30 @@
 //!      5    1  encoding (1 = f32 little-endian metres, planar depth)
 //!      6    2  width, pixels (u16 LE)
 //!      8    2  height, pixels (u16 LE)
-//!     10    2  reserved, 0
+//!     10    1  flags: bit 0 = the timestamp is the onboard computer's CLOCK_MONOTONIC; clear = the
+//!              autopilot's clock (µs since its boot, as MAVLink TIMESYNC; simulated time in the
+//!              SITL). Other bits must be 0.
+//!     11    1  reserved, 0
 //!     12    4  frame counter (u32 LE), +1 per frame from the same camera
-//!     16    8  timestamp, microseconds of the sender's clock (u64 LE; simulated time in the SITL)
+//!     16    8  capture timestamp, microseconds (u64 LE) on the clock the flags name
 //!     24  4wh  pixels, row-major, top row first
 //! 24+4wh    4  CRC-32 (IEEE) of every byte before it (u32 LE)
 //! ```
+//!
+//! # Pixel values (encoding 1)
+//! | value | meaning | the network sees |
+//! |---|---|---|
+//! | finite, > 0 | a depth in metres along the optical axis | clamped to 0.1–10 m, ÷ 10 m |
+//! | +∞ (or ≥ the camera's max range) | **beyond range**: nothing seen within range | far (1.0) |
+//! | 0, negative, NaN | **invalid**: no data (too near, covered or dazzled lens, no texture) | blocked (0.0) |
+//!
+//! Real cameras: a RealSense (z16, 1 mm units) and most ToF cameras (Azure Kinect, PMD, Arducam ToF)
+//! write 0 for every pixel without a trustworthy depth — nearer than the minimum range, saturated,
+//! low confidence, and often beyond range too; a driver forwards those as 0.0 (invalid). Only a
+//! driver that knows a pixel saw nothing within range (the SITL, or a ToF with a "no return" flag)
+//! sends +∞ or the max range. When unsure, 0: the companion treats unknown as blocked and holds
+//! when too much of the frame, or of any body-wide band of columns, is unknown
+//! (docs/companion.md).
 //!
 //! A truncated message reads as [`WireError::Incomplete`] (wait for more bytes on a stream, drop it
 //! on a datagram); any other error means the bytes are not a valid frame and must not be flown on.
@@ -35,14 +53,29 @@ pub const TRAILER_LEN: usize = 4;
 pub const DEFAULT_DEPTH_PORT: u16 = 14600;
 /// Largest frame accepted, pixels: bounds what a corrupt header can make a reader allocate.
 pub const MAX_PIXELS: usize = 640 * 480;
+/// Flags bit 0: the timestamp is the onboard computer's CLOCK_MONOTONIC, not the autopilot's clock.
+pub const FLAG_HOST_MONOTONIC_CLOCK: u8 = 1;
+
+/// Which clock a frame's capture timestamp is on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FrameClock {
+    /// The autopilot's clock, µs since its boot (the SITL's simulated time): the companion maps it to
+    /// its own clock through MAVLink TIMESYNC.
+    #[default]
+    Autopilot,
+    /// CLOCK_MONOTONIC of the computer the companion runs on (a camera driver beside it).
+    HostMonotonic,
+}
 
 /// One depth frame as sent on the wire.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DepthFrame {
     /// Sender's frame counter.
     pub counter: u32,
-    /// Sender's timestamp, microseconds (simulated time in the SITL).
+    /// Capture timestamp, microseconds on `clock` (simulated time in the SITL).
     pub timestamp_us: u64,
+    /// The clock `timestamp_us` is on.
+    pub clock: FrameClock,
     /// The depth image, metres.
     pub image: DepthImage,
 }
@@ -61,13 +94,15 @@ pub enum WireError {
     /// Not the start of a frame.
     #[error("bad magic {0:02x?}, expected \"DNDF\"")]
     BadMagic([u8; 4]),
-    /// A version or encoding this reader does not know.
-    #[error("unsupported depth frame version {version} encoding {encoding}")]
+    /// A version, encoding or flag this reader does not know.
+    #[error("unsupported depth frame version {version} encoding {encoding} flags {flags:#04x}")]
     Unsupported {
         /// Version byte.
         version: u8,
         /// Encoding byte.
         encoding: u8,
+        /// Flags byte.
+        flags: u8,
     },
     /// Zero or absurd image size.
     #[error("bad depth frame size {width}x{height}")]
@@ -105,7 +140,11 @@ impl DepthFrame {
         out.push(ENCODING_F32_METRES);
         out.extend_from_slice(&(w as u16).to_le_bytes());
         out.extend_from_slice(&(h as u16).to_le_bytes());
-        out.extend_from_slice(&0u16.to_le_bytes());
+        out.push(match self.clock {
+            FrameClock::Autopilot => 0,
+            FrameClock::HostMonotonic => FLAG_HOST_MONOTONIC_CLOCK,
+        });
+        out.push(0);
         out.extend_from_slice(&self.counter.to_le_bytes());
         out.extend_from_slice(&self.timestamp_us.to_le_bytes());
         for d in &self.image.data {
@@ -131,9 +170,13 @@ impl DepthFrame {
         if magic != MAGIC {
             return Err(WireError::BadMagic(magic));
         }
-        let (version, encoding) = (buf[4], buf[5]);
-        if version != VERSION || encoding != ENCODING_F32_METRES {
-            return Err(WireError::Unsupported { version, encoding });
+        let (version, encoding, flags) = (buf[4], buf[5], buf[10]);
+        if version != VERSION
+            || encoding != ENCODING_F32_METRES
+            || flags & !FLAG_HOST_MONOTONIC_CLOCK != 0
+        {
+            // An unknown clock flag cannot be aged: refused like an unknown version.
+            return Err(WireError::Unsupported { version, encoding, flags });
         }
         let width = u16::from_le_bytes([buf[6], buf[7]]);
         let height = u16::from_le_bytes([buf[8], buf[9]]);
@@ -161,11 +204,17 @@ impl DepthFrame {
         let height = u16::from_le_bytes([buf[8], buf[9]]) as usize;
         let counter = u32::from_le_bytes(buf[12..16].try_into().expect("4 bytes"));
         let timestamp_us = u64::from_le_bytes(buf[16..24].try_into().expect("8 bytes"));
+        let clock = if buf[10] & FLAG_HOST_MONOTONIC_CLOCK != 0 {
+            FrameClock::HostMonotonic
+        } else {
+            FrameClock::Autopilot
+        };
         let data = buf[HEADER_LEN..len - TRAILER_LEN]
             .chunks_exact(4)
             .map(|b| f32::from_le_bytes(b.try_into().expect("4 bytes")))
             .collect();
-        Ok((DepthFrame { counter, timestamp_us, image: DepthImage { width, height, data } }, len))
+        let image = DepthImage { width, height, data };
+        Ok((DepthFrame { counter, timestamp_us, clock, image }, len))
     }
 
     /// Offset of the next possible frame start after a bad one (`buf[1..]` searched for the
@@ -187,8 +236,37 @@ mod tests {
         DepthFrame {
             counter: 7,
             timestamp_us: 1_234_567,
+            clock: FrameClock::Autopilot,
             image: DepthImage { width: 4, height: 3, data },
         }
+    }
+
+    #[test]
+    fn the_clock_flag_round_trips_and_unknown_flags_are_refused() {
+        let mut buf = Vec::new();
+        let host = DepthFrame { clock: FrameClock::HostMonotonic, ..frame() };
+        host.encode_into(&mut buf);
+        assert_eq!(buf[10], FLAG_HOST_MONOTONIC_CLOCK);
+        assert_eq!(DepthFrame::decode(&buf).unwrap().0, host);
+        buf[10] = 0x02;
+        let body = buf.len() - TRAILER_LEN;
+        let crc = crc32fast::hash(&buf[..body]);
+        buf[body..].copy_from_slice(&crc.to_le_bytes());
+        assert!(matches!(DepthFrame::check(&buf), Err(WireError::Unsupported { flags: 2, .. })));
+    }
+
+    #[test]
+    fn invalid_and_beyond_range_pixels_survive_the_wire() {
+        let mut f = frame();
+        f.image.data[0] = 0.0;
+        f.image.data[1] = f32::INFINITY;
+        f.image.data[2] = f32::NAN;
+        let mut buf = Vec::new();
+        f.encode_into(&mut buf);
+        let back = DepthFrame::decode(&buf).unwrap().0.image.data;
+        assert_eq!(back[0], 0.0);
+        assert_eq!(back[1], f32::INFINITY);
+        assert!(back[2].is_nan());
     }
 
     #[test]

@@ -76,6 +76,10 @@ pub struct Simulator {
     collision: Option<Collision>,
     /// Rendered frames, oldest first when latency is on: `depth_latency_frames + 1` of them.
     depth_frames: Vec<DepthImage>,
+    /// Simulated capture time of each slot of `depth_frames`, s.
+    depth_times_s: Vec<f64>,
+    /// Capture time of the frame the last [`Simulator::depth_frame`] returned, s.
+    delivered_time_s: f64,
     /// The slot of `depth_frames` written by the last render.
     depth_slot: usize,
     depth_rendered: usize,
@@ -92,6 +96,8 @@ impl Simulator {
         let mut sim = Simulator {
             vehicle: Quadrotor::new(config.frame, config.gains),
             depth_frames: vec![camera.blank_image(); frames],
+            depth_times_s: vec![0.0; frames],
+            delivered_time_s: 0.0,
             lidar_ranges: vec![config.lidar.max_range_m; config.lidar.beams],
             camera,
             lidar,
@@ -233,10 +239,12 @@ impl Simulator {
             let old_len = self.depth_frames.len();
             let at = if self.depth_rendered == 0 { 0 } else { self.depth_slot + 1 };
             self.depth_frames.splice(at..at, std::iter::repeat_n(blank, latency + 1 - old_len));
+            self.depth_times_s.splice(at..at, std::iter::repeat_n(0.0, latency + 1 - old_len));
             self.depth_rendered = self.depth_rendered.min(old_len);
         }
         let slots = self.depth_frames.len();
         self.depth_slot = if self.depth_rendered == 0 { 0 } else { (self.depth_slot + 1) % slots };
+        self.depth_times_s[self.depth_slot] = self.time_s();
         let frame = &mut self.depth_frames[self.depth_slot];
         self.camera.render_level(&self.world, [p.x, p.y, p.z], yaw, frame);
         let cam = self.camera.config();
@@ -244,13 +252,22 @@ impl Simulator {
             self.config.noise.apply_depth(
                 &mut self.rng,
                 &mut frame.data,
+                cam.width,
                 cam.min_range_m,
                 cam.max_range_m,
             );
         }
         self.depth_rendered += 1;
         let back = latency.min(self.depth_rendered - 1);
-        &self.depth_frames[(self.depth_slot + slots - back) % slots]
+        let delivered = (self.depth_slot + slots - back) % slots;
+        self.delivered_time_s = self.depth_times_s[delivered];
+        &self.depth_frames[delivered]
+    }
+
+    /// Simulated time at which the frame the last [`Simulator::depth_frame`] returned was taken, s:
+    /// with latency on, earlier than now. A depth frame's wire timestamp is this capture time.
+    pub fn depth_frame_time_s(&self) -> f64 {
+        self.delivered_time_s
     }
 
     /// Scans the lidar now and returns its nearest return, m (max range if nothing is in range).

@@ -46,6 +46,12 @@ fn noisy() -> SimConfig {
             depth_dropout: 0.02,
             depth_latency_frames: 1,
             lidar_std_m: 0.02,
+            invalid: sitl::sensors::InvalidPixels {
+                pixel_max: 0.05,
+                blob_prob: 0.3,
+                band_prob: 0.3,
+                blank_prob: 0.05,
+            },
         },
         ..SimConfig::default()
     }

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use clap::parser::ValueSource;
 use depthnav_contract::ObservationSpec;
 use serde::{Deserialize, Serialize};
+use sitl::sensors::InvalidPixels;
 
 use crate::env::TaskConfig;
 use crate::net::NetShape;
@@ -118,6 +119,18 @@ pub struct Config {
     /// Shares of the random rooms' obstacle kinds, comma-separated: cylinder, person, pillar, wall.
     #[arg(long, value_delimiter = ',', default_values_t = Config::default().room_kind_weights)]
     pub room_kind_weights: Vec<u32>,
+    /// Invalid-pixel augmentation: per frame, a hole rate drawn from [0, this] (0 = off).
+    #[arg(long, default_value_t = Config::default().invalid_pixel_max)]
+    pub invalid_pixel_max: f32,
+    /// Invalid-pixel augmentation: chance per frame of one invalid blob.
+    #[arg(long, default_value_t = Config::default().invalid_blob_prob)]
+    pub invalid_blob_prob: f32,
+    /// Invalid-pixel augmentation: chance per frame of one invalid band of columns or rows.
+    #[arg(long, default_value_t = Config::default().invalid_band_prob)]
+    pub invalid_band_prob: f32,
+    /// Invalid-pixel augmentation: chance per frame that the whole frame is invalid.
+    #[arg(long, default_value_t = Config::default().invalid_blank_prob)]
+    pub invalid_blank_prob: f32,
     /// Keep a resumable copy of the network at every periodic evaluation
     /// (`snapshots/step-N`), to validate candidates afterwards on maps of one's choosing.
     #[arg(long, default_value_t = Config::default().keep_snapshots)]
@@ -162,6 +175,10 @@ impl Default for Config {
             room_prob: task.room_prob,
             room_corridor_prob: task.room_corridor_prob,
             room_kind_weights: task.room_kind_weights.to_vec(),
+            invalid_pixel_max: task.invalid.pixel_max,
+            invalid_blob_prob: task.invalid.blob_prob,
+            invalid_band_prob: task.invalid.band_prob,
+            invalid_blank_prob: task.invalid.blank_prob,
             keep_snapshots: false,
         }
     }
@@ -263,6 +280,15 @@ impl Config {
                 "gamma, random_spawn_prob, room_prob and room_corridor_prob must lie in [0, 1]",
             );
         }
+        let invalid = [
+            self.invalid_pixel_max,
+            self.invalid_blob_prob,
+            self.invalid_band_prob,
+            self.invalid_blank_prob,
+        ];
+        if !invalid.iter().all(|p| (0.0..=1.0).contains(p)) {
+            return bad("invalid_pixel_max and invalid_{blob,band,blank}_prob must lie in [0, 1]");
+        }
         if self.learning_rate.is_nan()
             || self.learning_rate <= 0.0
             || self.max_steps == 0
@@ -285,6 +311,12 @@ impl Config {
             room_corridor_prob: self.room_corridor_prob,
             // validate() has checked there are four.
             room_kind_weights: self.room_kind_weights.clone().try_into().unwrap_or_default(),
+            invalid: InvalidPixels {
+                pixel_max: self.invalid_pixel_max,
+                blob_prob: self.invalid_blob_prob,
+                band_prob: self.invalid_band_prob,
+                blank_prob: self.invalid_blank_prob,
+            },
         }
     }
 

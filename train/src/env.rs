@@ -17,6 +17,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use sitl::map::generate::{RoomConfig, random_room};
+use sitl::sensors::InvalidPixels;
 use sitl::sim::{SimConfig, Simulator};
 use sitl::vehicle::Setpoint;
 use sitl::world::World;
@@ -87,6 +88,9 @@ pub struct TaskConfig {
     pub room_corridor_prob: f32,
     /// Shares of the random rooms' obstacle kinds ([`RoomConfig::kind_weights`]).
     pub room_kind_weights: [u32; 4],
+    /// Invalid pixels drawn into every depth frame (augmentation; off = the paper's clean camera).
+    #[serde(skip)]
+    pub invalid: InvalidPixels,
 }
 
 impl Default for TaskConfig {
@@ -100,6 +104,7 @@ impl Default for TaskConfig {
             room_prob: 0.0,
             room_corridor_prob: RoomConfig::default().corridor_prob,
             room_kind_weights: RoomConfig::default().kind_weights,
+            invalid: InvalidPixels::default(),
         }
     }
 }
@@ -170,7 +175,8 @@ impl NavEnv {
         spec: ObservationSpec,
         seed: u64,
     ) -> Result<Self, EnvError> {
-        let config = SimConfig::default();
+        let mut config = SimConfig::default();
+        config.noise.invalid = task.invalid;
         let (cam_w, cam_h) = (config.camera.width, config.camera.height);
         if cam_w < spec.width || cam_h < spec.height {
             return Err(EnvError::CameraTooSmall {

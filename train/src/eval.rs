@@ -16,6 +16,7 @@ use serde::Serialize;
 
 use crate::env::{Env, EnvError, NavEnv, TaskConfig, load_world};
 use crate::onnx::{Policy, PolicyError};
+use sitl::sensors::InvalidPixels;
 
 /// One trial.
 #[derive(Debug, Clone, Serialize)]
@@ -79,18 +80,20 @@ pub enum EvalError {
     NoAction,
 }
 
-/// Runs `trials` trials of `policy` on the map at `map_path`; headings come from `seed`.
+/// Runs `trials` trials of `policy` on the map at `map_path`; headings come from `seed`; `invalid`
+/// draws invalid pixels into the camera's frames (default: a clean camera, as in the paper).
 pub fn evaluate_map(
     policy: &Policy,
     map_path: &Path,
     trials: usize,
     max_steps: usize,
     seed: u64,
+    invalid: InvalidPixels,
 ) -> Result<MapResult, EvalError> {
     let world = load_world(map_path).map_err(EvalError::Map)?;
     let world = Arc::new(world);
     let spec: ObservationSpec = *policy.spec();
-    let task = TaskConfig { max_steps, random_spawn_prob: 0.0, ..TaskConfig::default() };
+    let task = TaskConfig { max_steps, random_spawn_prob: 0.0, invalid, ..TaskConfig::default() };
     let mut env = NavEnv::new(world.clone(), task, spec, seed)?;
     env.record_trajectories(true);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);

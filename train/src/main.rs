@@ -16,6 +16,7 @@ use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use depthnav_contract::{NUM_ACTIONS, ObservationSpec};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use sitl::sensors::InvalidPixels;
 use sitl::world::World;
 use train::config::Config;
 use train::env::{Env, NavEnv};
@@ -82,6 +83,10 @@ enum Command {
         /// Directory for `eval.json` and one trajectory PNG per map.
         #[arg(long, default_value = "runs/eval")]
         out: PathBuf,
+        /// Draw invalid pixels into the camera's frames, `PIXEL_MAX,BLOB,BAND,BLANK` (the
+        /// training augmentation's four settings); default a clean camera.
+        #[arg(long, value_delimiter = ',')]
+        invalid: Option<Vec<f32>>,
     },
     /// Draw a run's `curves.png` from its CSV logs (also done at the end of `run`).
     Curves {
@@ -105,6 +110,20 @@ enum Command {
     },
 }
 
+/// `--invalid PIXEL_MAX,BLOB,BAND,BLANK`: four shares in [0, 1].
+fn invalid_pixels(v: &[f32]) -> Result<InvalidPixels, String> {
+    match *v {
+        [pixel_max, blob_prob, band_prob, blank_prob]
+            if v.iter().all(|p| (0.0..=1.0).contains(p)) =>
+        {
+            Ok(InvalidPixels { pixel_max, blob_prob, band_prob, blank_prob })
+        }
+        _ => {
+            Err(format!("--invalid takes PIXEL_MAX,BLOB,BAND,BLANK, four shares in [0, 1]: {v:?}"))
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let matches = Cli::command().get_matches();
     let cli = match Cli::from_arg_matches(&matches) {
@@ -119,8 +138,11 @@ fn main() -> ExitCode {
         Command::Export { checkpoints, random_init, output, golden } => {
             export(&checkpoints, &random_init, &output, golden)
         }
-        Command::Eval { model, maps, trials, seed, max_steps, out } => {
-            evaluate(&model, &maps, trials, seed, max_steps, &out)
+        Command::Eval { model, maps, trials, seed, max_steps, out, invalid } => {
+            match invalid.as_deref().map_or(Ok(InvalidPixels::default()), invalid_pixels) {
+                Ok(invalid) => evaluate(&model, &maps, trials, seed, max_steps, &out, invalid),
+                Err(e) => Err(e.into()),
+            }
         }
         Command::Curves { run_dir } => {
             let out = run_dir.join("curves.png");
@@ -317,13 +339,14 @@ fn evaluate(
     seed: u64,
     max_steps: usize,
     out: &Path,
+    invalid: InvalidPixels,
 ) -> Result<(), AnyError> {
     let policy = onnx::Policy::load(model, ObservationSpec::DEFAULT)?;
     std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
     let started = Instant::now();
     let mut results = Vec::new();
     for map in maps {
-        let r = eval::evaluate_map(&policy, map, trials, max_steps, seed)?;
+        let r = eval::evaluate_map(&policy, map, trials, max_steps, seed, invalid)?;
         // Named after the map (`room-7` for `room:7`), a name safe in any file system.
         let png = out.join(format!("{}.png", r.name));
         eval::draw_trajectories(map, &r, &png)?;
@@ -344,6 +367,7 @@ fn evaluate(
         "trials": trials,
         "seed": seed,
         "max_steps": max_steps,
+        "invalid_pixels": format!("{invalid:?}"),
         "wall_s": started.elapsed().as_secs_f64(),
         "maps": results,
     });

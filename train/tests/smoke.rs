@@ -52,7 +52,8 @@ fn train_export_eval_on_the_simulator() {
     let model = dir.join("d3qn.onnx");
     onnx::export(&[net.weights(&config.net_shape())], &model).unwrap();
     let policy = onnx::Policy::load(&model, spec).unwrap();
-    let result = eval::evaluate_map(&policy, &map("map_a.toml"), 1, 30, 7).unwrap();
+    let result =
+        eval::evaluate_map(&policy, &map("map_a.toml"), 1, 30, 7, Default::default()).unwrap();
     assert_eq!(result.total, 1);
     let trial = &result.trials[0];
     assert!(trial.steps >= 1 && trial.steps <= 30);

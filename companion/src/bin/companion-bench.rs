@@ -101,6 +101,7 @@ fn main() -> Result<(), String> {
             let frame = DepthFrame {
                 counter: k as u32,
                 timestamp_us: k as u64,
+                clock: Default::default(),
                 image: DepthImage { width: w, height: h, data },
             };
             let mut buf = Vec::new();

@@ -41,6 +41,9 @@ pub enum LinkEvent {
         tx: mpsc::Sender<Vec<u8>>,
         /// For logs: "tcpin:127.0.0.1:5760 from 127.0.0.1:53412".
         name: String,
+        /// Which `--mavlink` endpoint it belongs to, 0-based in command-line order
+        /// (SIM_LINK_MASK's bit).
+        endpoint: usize,
     },
     /// A checked frame arrived.
     Frame {
@@ -61,18 +64,24 @@ pub enum LinkEvent {
 pub struct LinkHub {
     next_id: Arc<AtomicU64>,
     events: std_mpsc::Sender<LinkEvent>,
+    endpoint: usize,
 }
 
 impl LinkHub {
     /// A hub reporting to `events`.
     pub fn new(events: std_mpsc::Sender<LinkEvent>) -> Self {
-        Self { next_id: Arc::new(AtomicU64::new(1)), events }
+        Self { next_id: Arc::new(AtomicU64::new(1)), events, endpoint: 0 }
+    }
+
+    /// The hub for the links of the `index`-th endpoint (they report it in [`LinkEvent::Opened`]).
+    pub fn for_endpoint(&self, index: usize) -> Self {
+        Self { endpoint: index, ..self.clone() }
     }
 
     fn open(&self, name: String) -> (LinkId, mpsc::Receiver<Vec<u8>>) {
         let id = self.next_id.fetch_add(1, Ordering::Relaxed);
         let (tx, rx) = mpsc::channel(QUEUE_DEPTH);
-        let _ = self.events.send(LinkEvent::Opened { id, tx, name });
+        let _ = self.events.send(LinkEvent::Opened { id, tx, name, endpoint: self.endpoint });
         (id, rx)
     }
 

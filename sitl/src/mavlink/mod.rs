@@ -10,9 +10,11 @@
 //! - [`params`]: the parameter table; [`mission`]: mission store and protocol;
 //!   [`telemetry`]: streamed messages and rates; [`geo`]: home and lat/lon ↔ metres;
 //!   [`tlog`]: the telemetry log; [`outbox`]: replies on their way to links;
-//!   [`routing`]: frames passed between links, as ArduPilot routes them.
+//!   [`routing`]: frames passed between links, as ArduPilot routes them; [`faults`]: the
+//!   `SIM_DEPTH_*`/`SIM_LINK_*` fault injection.
 
 pub mod autopilot;
+pub mod faults;
 pub mod framing;
 pub mod geo;
 pub mod guided;

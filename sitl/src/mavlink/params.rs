@@ -96,11 +96,18 @@ params! {
     SIM_SPEEDUP = "SIM_SPEEDUP", Real32, 0.01, 1000.0, "simulated seconds per wall second";
     SIM_CAM_RATE = "SIM_CAM_RATE", Real32, 0.0, 100.0, "depth frames per simulated second (0 = off)";
     SIM_DEPTH_STD = "SIM_DEPTH_STD", Real32, 0.0, 1.0, "depth noise std dev at 1 m, m";
-    SIM_DEPTH_DROP = "SIM_DEPTH_DROP", Real32, 0.0, 1.0, "probability a depth pixel has no return";
+    SIM_DEPTH_DROP = "SIM_DEPTH_DROP", Real32, 0.0, 1.0, "probability a depth pixel has no data (sent as 0, invalid)";
     SIM_DEPTH_LAT = "SIM_DEPTH_LAT", Int8, 0.0, 10.0, "depth latency, frames (up to the startup value)";
     SIM_DEPTH_FAIL = "SIM_DEPTH_FAIL", Int8, 0.0, 1.0, "1 = depth camera failed: no frames, unhealthy";
     SIM_LIDAR_STD = "SIM_LIDAR_STD", Real32, 0.0, 1.0, "lidar range noise std dev, m";
     SIM_LIDAR_FAIL = "SIM_LIDAR_FAIL", Int8, 0.0, 1.0, "1 = lidar failed: no DISTANCE_SENSOR, unhealthy";
+    SIM_DEPTH_BLANK = "SIM_DEPTH_BLANK", Int8, 0.0, 1.0, "1 = every depth pixel sent is 0.0 (no data: a covered lens)";
+    SIM_DEPTH_FREEZE = "SIM_DEPTH_FREEZE", Int8, 0.0, 1.0, "1 = depth frames repeat the pixels of the last one before (new counters, times)";
+    SIM_DEPTH_LOSS = "SIM_DEPTH_LOSS", Real32, 0.0, 1.0, "share of depth frames lost at random (the counter still advances)";
+    SIM_DEPTH_DELAY = "SIM_DEPTH_DELAY", Int16, 0.0, 2000.0, "depth frames delivered this late, ms of simulated time (stamped when taken)";
+    SIM_LINK_LOSS = "SIM_LINK_LOSS", Real32, 0.0, 1.0, "share of MAVLink frames lost, both ways, on the SIM_LINK_MASK links";
+    SIM_LINK_CUT = "SIM_LINK_CUT", Real32, 0.0, 600.0, "SIM_LINK_MASK links carry nothing for this long from now, wall-clock s; then 0";
+    SIM_LINK_MASK = "SIM_LINK_MASK", Int32, 0.0, 65535.0, "links the SIM_LINK_* faults hit: bit i = the i-th --mavlink endpoint";
 }
 
 /// Start values that come from the simulator's configuration.
@@ -176,6 +183,8 @@ impl Params {
         put(Id::SIM_DEPTH_FAIL, 0.0);
         put(Id::SIM_LIDAR_STD, n.lidar_std_m);
         put(Id::SIM_LIDAR_FAIL, 0.0);
+        // Faults off; the link faults hit the companion's port (the second default endpoint).
+        put(Id::SIM_LINK_MASK, 2.0);
         Self { values }
     }
 

@@ -29,6 +29,7 @@ use num_traits::FromPrimitive;
 use tokio::sync::mpsc;
 
 use super::autopilot::{Autopilot, Event, Mode, VehicleView};
+use super::faults::Faults;
 use super::framing::{RawFrame, Sender, encode_message};
 use super::geo::GeoOrigin;
 use super::guided::{GuidedTarget, LocalTarget, MAV_FRAME_LOCAL_NED, Pose, YawTarget, interpret};
@@ -120,8 +121,8 @@ pub fn run(config: RunConfig) -> Result<(), RunError> {
         }
         endpoints.push(endpoint);
     }
-    for endpoint in endpoints {
-        runtime.spawn(endpoint.run(hub.clone()));
+    for (i, endpoint) in endpoints.into_iter().enumerate() {
+        runtime.spawn(endpoint.run(hub.for_endpoint(i)));
     }
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -164,6 +165,8 @@ struct Link {
     /// Frames encoded this step, sent as one batch.
     pending: Vec<u8>,
     name: String,
+    /// Index of its `--mavlink` endpoint (SIM_LINK_MASK).
+    endpoint: usize,
 }
 
 /// Depth frames out, one UDP datagram each.
@@ -189,6 +192,7 @@ struct Vehicle {
     lidar_min_m: f32,
     next_lidar_s: f64,
     depth: DepthOut,
+    faults: Faults,
     tlog: Option<Tlog>,
     tlog_sequence: u8,
     /// The streams the tlog records (the defaults).
@@ -254,6 +258,7 @@ impl Vehicle {
         Ok(Self {
             autopilot: Autopilot::new(home, config.home),
             missions: Missions::new(&config.home),
+            faults: Faults::new(config.seed, &params),
             params,
             links: BTreeMap::new(),
             outbox: Outbox::default(),
@@ -265,7 +270,12 @@ impl Vehicle {
             depth: DepthOut {
                 socket,
                 to: depth_to,
-                frame: DepthFrame { counter: 0, timestamp_us: 0, image: blank },
+                frame: DepthFrame {
+                    counter: 0,
+                    timestamp_us: 0,
+                    clock: Default::default(),
+                    image: blank,
+                },
                 bytes: Vec::with_capacity(datagram),
                 next_s: 0.0,
             },
@@ -417,6 +427,11 @@ impl Vehicle {
         self.send_depth(now);
         self.forward_events();
         let wall = self.wall_s();
+        if self.faults.cut_ended(wall)
+            && let Ok((index, _)) = self.params.set("SIM_LINK_CUT", 0.0)
+        {
+            self.param_value(Destination::All, index);
+        }
         self.missions.tick(&mut self.outbox, wall);
         self.stream_telemetry(now);
         self.flush_outbox();
@@ -435,20 +450,25 @@ impl Vehicle {
 
     fn send_depth(&mut self, now: f64) {
         let rate = self.params.get(Id::SIM_CAM_RATE) as f64;
-        if rate <= 0.0 || self.params.depth_failed() || now + 1e-9 < self.depth.next_s {
-            return;
-        }
-        self.depth.next_s = (self.depth.next_s + 1.0 / rate).max(now);
-        let image = self.sim.depth_frame();
         let out = &mut self.depth;
-        if out.frame.image.data.len() == image.data.len() {
-            out.frame.image.data.copy_from_slice(&image.data);
+        let take = rate > 0.0 && !self.params.depth_failed() && now + 1e-9 >= out.next_s;
+        if take {
+            out.next_s = (out.next_s + 1.0 / rate).max(now);
+            let image = self.sim.depth_frame();
+            if out.frame.image.data.len() == image.data.len() {
+                self.faults.depth_pixels(&image.data, &mut out.frame.image.data);
+            }
+            // Stamped when taken (earlier than now with SIM_DEPTH_LAT), not when sent.
+            out.frame.timestamp_us = (self.sim.depth_frame_time_s() * 1e6).round() as u64;
+            out.frame.encode_into(&mut out.bytes);
+            out.frame.counter = out.frame.counter.wrapping_add(1);
         }
-        out.frame.timestamp_us = (now * 1e6).round() as u64;
-        out.frame.encode_into(&mut out.bytes);
-        out.frame.counter = out.frame.counter.wrapping_add(1);
-        // Nobody listening (ECONNREFUSED) or a full buffer: the frame is dropped, as a camera's are.
-        let _ = out.socket.send_to(&out.bytes, out.to);
+        // Lost, delayed or sent (SIM_DEPTH_LOSS/DELAY). Nobody listening (ECONNREFUSED) or a full
+        // buffer: the frame is dropped, as a camera's are.
+        let (socket, to) = (&out.socket, out.to);
+        self.faults.depth_out(now, take.then_some(&out.bytes[..]), |bytes| {
+            let _ = socket.send_to(bytes, to);
+        });
     }
 
     fn log_trajectory(&mut self, now: f64) {
@@ -560,11 +580,14 @@ impl Vehicle {
     /// Frames `payload` for link `id` (with its own sequence number); `log` also writes it to the
     /// tlog (directed replies; broadcasts and streams are logged once, by [`Self::log_only`]).
     fn send_to(&mut self, id: LinkId, payload: &Payload, log: bool) {
+        let wall = self.wall_s();
         let Some(link) = self.links.get_mut(&id) else { return };
         let start = link.pending.len();
         Self::encode(&mut link.pending, link.sequence, payload);
         link.sequence = link.sequence.wrapping_add(1);
-        if log {
+        if self.faults.drop_link_frame(link.endpoint, wall) {
+            link.pending.truncate(start); // SIM_LINK_LOSS/CUT: lost, its sequence number skipped
+        } else if log {
             let stamp = self.boot_unix_us + (self.sim.time_s() * 1e6) as u64;
             if let Some(t) = &mut self.tlog {
                 let _ = t.write(stamp, &link.pending[start..]);
@@ -600,13 +623,11 @@ impl Vehicle {
 
     fn on_event(&mut self, event: LinkEvent) {
         match event {
-            LinkEvent::Opened { id, tx, name } => {
+            LinkEvent::Opened { id, tx, name, endpoint } => {
                 println!("sitl: link {id} open: {name}");
                 let streams = Streams::default();
-                self.links.insert(
-                    id,
-                    Link { tx, sequence: 0, streams, pending: Vec::with_capacity(1024), name },
-                );
+                let pending = Vec::with_capacity(1024);
+                self.links.insert(id, Link { tx, sequence: 0, streams, pending, name, endpoint });
             }
             LinkEvent::Closed { id } => {
                 if let Some(l) = self.links.remove(&id) {
@@ -616,6 +637,10 @@ impl Vehicle {
                 self.router.link_closed(id);
             }
             LinkEvent::Frame { id, frame } => {
+                let (endpoint, wall) = (self.links.get(&id).map(|l| l.endpoint), self.wall_s());
+                if endpoint.is_some_and(|e| self.faults.drop_link_frame(e, wall)) {
+                    return; // SIM_LINK_LOSS/CUT: lost on the way in
+                }
                 let stamp = self.unix_us();
                 if let Some(t) = &mut self.tlog {
                     let _ = t.write(stamp, frame.bytes());
@@ -653,8 +678,11 @@ impl Vehicle {
             self.links.keys().copied(),
             &mut self.forward_to,
         );
+        let wall = self.wall_s();
         for id in &self.forward_to {
-            if let Some(link) = self.links.get_mut(id) {
+            if let Some(link) = self.links.get_mut(id)
+                && !self.faults.drop_link_frame(link.endpoint, wall)
+            {
                 link.pending.extend_from_slice(frame.bytes());
             }
         }
@@ -825,8 +853,12 @@ impl Vehicle {
                 match self.params.set(&name, m.param_value) {
                     Ok((index, _)) => {
                         self.apply_params();
-                        // ArduPilot tells every link about a change.
+                        // ArduPilot tells every link about a change (before the SIM_LINK_CUT the
+                        // change may start: the sender sees it accepted).
                         self.param_value(Destination::All, index);
+                        self.flush_outbox();
+                        let wall = self.wall_s();
+                        self.faults.param_set(&self.params, index, wall);
                     }
                     Err(e) => self
                         .status_text(super::autopilot::severity::WARNING, &format!("Param: {e}")),
@@ -1086,6 +1118,7 @@ impl Vehicle {
         self.next_lidar_s = 0.0;
         self.next_trajectory_s = 0.0;
         self.depth.next_s = 0.0;
+        self.faults.reboot();
         for link in self.links.values_mut() {
             link.streams = Streams::default();
         }

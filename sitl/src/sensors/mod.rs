@@ -12,4 +12,4 @@ pub mod noise;
 
 pub use camera::{CameraConfig, DepthCamera};
 pub use lidar::{Lidar, LidarConfig};
-pub use noise::NoiseConfig;
+pub use noise::{INVALID_DEPTH, InvalidPixels, NoiseConfig};
