@@ -78,7 +78,9 @@ def live_run(companion: Path, model: Path, seconds: float, work: Path):
     ap_port, depth_port = free_port(), free_port(socket.SOCK_DGRAM)
     autopilot = FakeAutopilot(ap_port)
     autopilot.ready()
-    camera = DepthCamera(depth_port, rate_hz=15.0)
+    # Stamped on CLOCK_MONOTONIC, as a camera driver beside the companion does: frames are aged
+    # (the default 0.25 s check) and latency is measured from capture.
+    camera = DepthCamera(depth_port, rate_hz=15.0, host_clock=True)
     log = work / "decisions.csv"
     proc = subprocess.Popen(
         [str(companion), "--mavlink", f"tcpout:127.0.0.1:{ap_port}", "--depth-listen", f"127.0.0.1:{depth_port}",
@@ -106,6 +108,7 @@ def live_run(companion: Path, model: Path, seconds: float, work: Path):
         "decisions": int(len(rows)),
         "decision_rate_hz": float(len(rows) / max(rows["wall_s"][-1] - rows["wall_s"][0], 1e-9)),
         "frame_to_setpoint_us": stats(rows["frame_to_setpoint_us"]),
+        "capture_to_setpoint_us": stats(rows["capture_to_setpoint_us"]),
         "inference_us_in_flight": stats(rows["inference_us"]),
         "cpu_share_one_core": (cpu1 - cpu0) / (t1 - t0),
         "rss_mib_max": max(rss),
@@ -150,7 +153,9 @@ def main() -> None:
     for name, s in [("tract inference (companion)", tract["tract_us"]), ("onnxruntime, 1 thread", ort1),
                     ("onnxruntime, default threads", ort_default),
                     ("frame bytes -> action, in-process", tract["pipeline_us"]),
-                    ("frame received -> setpoint sent (live)", live["frame_to_setpoint_us"])]:
+                    ("frame received -> setpoint sent (live)", live["frame_to_setpoint_us"]),
+                    ("frame captured -> setpoint sent (live, camera on CLOCK_MONOTONIC)",
+                     live["capture_to_setpoint_us"])]:
         print(f"| {name} | {s['median']:.1f} µs | {s['p90']:.1f} µs | {s['p99']:.1f} µs |")
     print(f"\ntract / onnxruntime(1 thread) median ratio: {t / o1:.2f}  (default threads: {t / od:.2f})")
     print(f"live: {live['decisions']} decisions at {live['decision_rate_hz']:.2f} Hz; "

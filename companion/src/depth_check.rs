@@ -240,9 +240,10 @@ mod tests {
             assert_eq!(c.check(&still, Some(0.05), Scene::Still), FrameCheck::Good);
         }
         // Hover repeats do not carry over into flight: the count starts when moving starts.
-        for _ in 0..3 {
+        for _ in 0..2 {
             assert_eq!(c.check(&still, Some(0.05), Scene::Moving), FrameCheck::Good);
         }
+        assert_eq!(c.check(&still, Some(0.05), Scene::Moving), FrameCheck::Frozen { repeats: 3 });
         let open = DepthImage::filled(64, 48, f32::INFINITY);
         for _ in 0..6 {
             assert_eq!(c.check(&open, Some(0.05), Scene::Moving), FrameCheck::Good);
