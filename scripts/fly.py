@@ -530,3 +530,17 @@ class Rig:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def crossing_time(samples, after: float, speed: float):
+    """When the speed first falls below `speed` after time `after`, interpolated between the
+    (time, speed) samples; None if it never does."""
+    prev = None
+    for t, v in samples:
+        if t > after and v < speed:
+            if prev is None or prev[1] <= v:
+                return t
+            (t0, v0) = prev
+            return max(after, t0 + (t - t0) * (v0 - speed) / (v0 - v))
+        prev = (t, v)
+    return None

@@ -126,18 +126,7 @@ class Result:
     wall_s: float | None = None
 
 
-def crossing_time(samples, after: float, speed: float):
-    """When the speed first falls below `speed` after time `after`, interpolated between samples
-    (as tests/test_hil_flight.py's)."""
-    prev = None
-    for t, v in samples:
-        if t > after and v < speed:
-            if prev is None or prev[1] <= v:
-                return t
-            (t0, v0) = prev
-            return max(after, t0 + (t - t0) * (v0 - speed) / (v0 - v))
-        prev = (t, v)
-    return None
+crossing_time = fly.crossing_time
 
 
 def position_at(track, t: float):

@@ -45,17 +45,7 @@ def fixture_models(tmp_path_factory):
     return out
 
 
-def crossing_time(samples, after: float, speed: float):
-    """When the speed first falls below `speed` after time `after`, interpolated between samples."""
-    prev = None
-    for t, v in samples:
-        if t > after and v < speed:
-            if prev is None or prev[1] <= v:
-                return t
-            (t0, v0) = prev
-            return t0 + (t - t0) * (v0 - speed) / (v0 - v)
-        prev = (t, v)
-    return None
+crossing_time = fly.crossing_time
 
 
 class DepthRelay:

@@ -74,13 +74,7 @@ mod tests {
     use std::fs::OpenOptions;
 
     use super::*;
-
-    fn scratch_dir(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("companion-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        dir
-    }
+    use crate::decision_log::scratch_dir;
 
     #[test]
     fn a_second_recording_gets_a_new_name() {

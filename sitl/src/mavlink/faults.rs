@@ -233,18 +233,7 @@ impl Faults {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mavlink::params::{Limits, Startup};
-    use crate::sensors::NoiseConfig;
-    use crate::vehicle::ControllerGains;
-
-    fn params() -> Params {
-        Params::new(&Startup {
-            limits: Limits::of(&ControllerGains::default()),
-            noise: NoiseConfig::default(),
-            camera_rate_hz: 15.0,
-            speedup: 1.0,
-        })
-    }
+    use crate::mavlink::params::default_params as params;
 
     /// Sets `name` in `p` and tells `f`, as the vehicle loop does.
     fn set(f: &mut Faults, p: &mut Params, name: &str, value: f32, now_wall: f64) {

@@ -262,17 +262,23 @@ impl Params {
     }
 }
 
+/// The table as a SITL with default settings starts, for unit tests of the modules that read it.
+#[cfg(test)]
+pub(crate) fn default_params() -> Params {
+    Params::new(&Startup {
+        limits: Limits::of(&ControllerGains::default()),
+        noise: NoiseConfig::default(),
+        camera_rate_hz: 15.0,
+        speedup: 1.0,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn params() -> Params {
-        Params::new(&Startup {
-            limits: Limits::of(&ControllerGains::default()),
-            noise: NoiseConfig::default(),
-            camera_rate_hz: 15.0,
-            speedup: 1.0,
-        })
+        default_params()
     }
 
     #[test]
