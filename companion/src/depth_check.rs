@@ -128,14 +128,17 @@ impl DepthChecks {
             bits.len() == image.data.len()
                 && bits.iter().zip(&image.data).all(|(&a, b)| a == b.to_bits())
         };
-        let uniform = image.data.windows(2).all(|w| w[0].to_bits() == w[1].to_bits())
-            || image.data.iter().all(|&d| Pixel::is_invalid(d));
+        // Only asked when the picture repeats while moving: the common frame skips both scans.
+        let uniform = || {
+            image.data.windows(2).all(|w| w[0].to_bits() == w[1].to_bits())
+                || image.data.iter().all(|&d| Pixel::is_invalid(d))
+        };
         match scene {
             Scene::HeldFrozen if !self.frozen.is_empty() && same_as(&self.frozen) => {
                 self.repeats = self.repeats.saturating_add(1);
                 return Some(self.repeats);
             }
-            Scene::Moving if !uniform && same_as(&self.last) => {
+            Scene::Moving if same_as(&self.last) && !uniform() => {
                 self.repeats = self.repeats.saturating_add(1);
                 if self.repeats < self.config.frozen_frames {
                     return None;

@@ -80,10 +80,34 @@ pub enum EvalError {
     NoAction,
 }
 
+/// What `train eval` flies: a network through tract, or the classical baseline.
+pub enum EvalPolicy {
+    /// An ONNX model, as the companion runs it.
+    Onnx(Policy),
+    /// The reactive rule ([`crate::reactive`]).
+    Reactive(crate::reactive::Reactive),
+}
+
+impl EvalPolicy {
+    fn spec(&self) -> &ObservationSpec {
+        match self {
+            Self::Onnx(p) => p.spec(),
+            Self::Reactive(r) => r.spec(),
+        }
+    }
+
+    fn q_values(&self, obs: &[f32]) -> Result<Vec<f32>, EvalError> {
+        match self {
+            Self::Onnx(p) => Ok(p.q_values(obs)?),
+            Self::Reactive(r) => Ok(r.scores(obs).to_vec()),
+        }
+    }
+}
+
 /// Runs `trials` trials of `policy` on the map at `map_path`; headings come from `seed`; `invalid`
 /// draws invalid pixels into the camera's frames (default: a clean camera, as in the paper).
 pub fn evaluate_map(
-    policy: &Policy,
+    policy: &EvalPolicy,
     map_path: &Path,
     trials: usize,
     max_steps: usize,

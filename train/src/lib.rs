@@ -9,7 +9,8 @@
 //! - [`d3qn`]: the training loop, top to bottom.
 //! - [`checkpoint`]: saving and resuming a run.
 //! - [`onnx`]: writing the policy as ONNX and running it through tract.
-//! - [`eval`]: the paper's Table 1 on our maps, through the ONNX model.
+//! - [`eval`]: the paper's Table 1 on our maps, through the ONNX model (or the baseline).
+//! - [`reactive`]: the classical baseline, a hand-written reactive rule.
 //! - [`plot`]: training curves and their CSV.
 #![warn(missing_docs)]
 
@@ -21,4 +22,5 @@ pub mod eval;
 pub mod net;
 pub mod onnx;
 pub mod plot;
+pub mod reactive;
 pub mod replay;

@@ -66,8 +66,11 @@ enum Command {
     /// Evaluate an ONNX policy: the paper's Table 1 on our maps.
     Eval {
         /// The ONNX model.
-        #[arg(long)]
-        model: PathBuf,
+        #[arg(long, required_unless_present = "policy")]
+        model: Option<PathBuf>,
+        /// Fly a built-in policy instead of a model: `reactive`, the classical baseline.
+        #[arg(long, conflicts_with = "model", value_parser = ["reactive"])]
+        policy: Option<String>,
         /// Maps, comma-separated.
         #[arg(long, value_delimiter = ',', default_values = ["maps/train.toml", "maps/map_a.toml", "maps/map_b.toml", "maps/map_c.toml"])]
         maps: Vec<PathBuf>,
@@ -138,9 +141,18 @@ fn main() -> ExitCode {
         Command::Export { checkpoints, random_init, output, golden } => {
             export(&checkpoints, &random_init, &output, golden)
         }
-        Command::Eval { model, maps, trials, seed, max_steps, out, invalid } => {
+        Command::Eval { model, policy, maps, trials, seed, max_steps, out, invalid } => {
             match invalid.as_deref().map_or(Ok(InvalidPixels::default()), invalid_pixels) {
-                Ok(invalid) => evaluate(&model, &maps, trials, seed, max_steps, &out, invalid),
+                Ok(invalid) => evaluate(
+                    model.as_deref(),
+                    policy.is_some(),
+                    &maps,
+                    trials,
+                    seed,
+                    max_steps,
+                    &out,
+                    invalid,
+                ),
                 Err(e) => Err(e.into()),
             }
         }
@@ -332,8 +344,10 @@ fn export(
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
 fn evaluate(
-    model: &Path,
+    model: Option<&Path>,
+    reactive: bool,
     maps: &[PathBuf],
     trials: usize,
     seed: u64,
@@ -341,7 +355,16 @@ fn evaluate(
     out: &Path,
     invalid: InvalidPixels,
 ) -> Result<(), AnyError> {
-    let policy = onnx::Policy::load(model, ObservationSpec::DEFAULT)?;
+    let (policy, label) = match model {
+        Some(path) if !reactive => (
+            eval::EvalPolicy::Onnx(onnx::Policy::load(path, ObservationSpec::DEFAULT)?),
+            path.display().to_string(),
+        ),
+        _ => (
+            eval::EvalPolicy::Reactive(train::reactive::Reactive::new(ObservationSpec::DEFAULT)),
+            "reactive".to_string(),
+        ),
+    };
     std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
     let started = Instant::now();
     let mut results = Vec::new();
@@ -363,7 +386,7 @@ fn evaluate(
     let table = eval::table(&results);
     println!("\n{table}");
     let json = serde_json::json!({
-        "model": model,
+        "model": label,
         "trials": trials,
         "seed": seed,
         "max_steps": max_steps,

@@ -51,7 +51,7 @@ fn train_export_eval_on_the_simulator() {
     let net = checkpoint::load_net(&ckpt, "online", &config, &Device::flex()).unwrap();
     let model = dir.join("d3qn.onnx");
     onnx::export(&[net.weights(&config.net_shape())], &model).unwrap();
-    let policy = onnx::Policy::load(&model, spec).unwrap();
+    let policy = eval::EvalPolicy::Onnx(onnx::Policy::load(&model, spec).unwrap());
     let result =
         eval::evaluate_map(&policy, &map("map_a.toml"), 1, 30, 7, Default::default()).unwrap();
     assert_eq!(result.total, 1);
