@@ -63,7 +63,19 @@ def free_port(kind: int = socket.SOCK_STREAM) -> int:
         return s.getsockname()[1]
 
 
-@dataclass
+_live: set = set()  # every Process started and not yet stopped (stop_all)
+_live_lock = threading.Lock()
+
+
+def stop_all() -> None:
+    """Stops every program started through `Process.start` that is still running (exit handlers)."""
+    with _live_lock:
+        procs = list(_live)
+    for p in procs:
+        p.stop()
+
+
+@dataclass(eq=False)
 class Process:
     """A started program whose combined output is kept (and copied to a log file)."""
 
@@ -77,6 +89,8 @@ class Process:
               timeout: float = 30.0) -> "Process":
         proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd)
         me = cls(name, proc, log)
+        with _live_lock:
+            _live.add(me)
         seen = threading.Event()
 
         def pump() -> None:
@@ -109,26 +123,43 @@ class Process:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait(5)
+        with _live_lock:
+            _live.discard(self)
         return self.proc.returncode
 
     def kill(self) -> None:
         self.stop(signal_first=False)
 
 
-def start_sitl(binary: Path, out: Path, map_path: Path, speedup: float, seed: int, links: list[str],
-               depth_out: str) -> Process:
-    argv = [str(binary), "--map", str(map_path), "--speedup", str(speedup), "--seed", str(seed),
-            "--log-dir", str(out), "--depth-out", depth_out]
+def start_sitl(binary: Path, out: Path, map_path: Path, speedup: float, seed: int | None, links: list[str],
+               depth_out: str, extra: list[str] | None = None) -> Process:
+    """`seed` None: no --seed (seed 0, and east on a map without yaw_deg); a seed also draws the start
+    heading on such a map (docs/sitl-mavlink.md)."""
+    argv = [str(binary), "--map", str(map_path), "--speedup", str(speedup), "--log-dir", str(out),
+            "--depth-out", depth_out]
+    if seed is not None:
+        argv += ["--seed", str(seed)]
     for link in links:
         argv += ["--mavlink", link]
+    argv += extra or []
     return Process.start("sitl", argv, out / "sitl.log", ready="sitl: ready")
 
 
+def spawn_heading_deg(lines: list[str]) -> float | None:
+    """The start heading the SITL announced in its output `lines` (`sitl: spawn at x X y Y, yaw_deg D
+    (...)`): degrees, counter-clockwise from east (the map's convention); None if it did not say."""
+    for line in lines:
+        if line.startswith("sitl: spawn at") and "yaw_deg " in line:
+            return float(line.split("yaw_deg ", 1)[1].split()[0])
+    return None
+
+
 def start_companion(binary: Path, out: Path, model: Path, link: str, depth_listen: str,
-                    max_steps: int | None, extra: list[str] | None = None) -> Process:
+                    max_steps: int | None, extra: list[str] | None = None, record_depth: bool = True) -> Process:
     argv = [str(binary), "--mavlink", link, "--depth-listen", depth_listen, "--model", str(model),
-            "--decision-log", str(out / "decisions.csv"), "--record-depth", str(out / "depth.dndf"),
-            "--status-interval-s", "5"]
+            "--decision-log", str(out / "decisions.csv"), "--status-interval-s", "5"]
+    if record_depth:
+        argv += ["--record-depth", str(out / "depth.dndf")]
     if max_steps is not None:
         argv += ["--max-steps", str(max_steps)]
     argv += extra or []
@@ -283,7 +314,8 @@ def main() -> int:
     p.add_argument("--model", type=Path, default=ROOT / "models/d3qn.onnx")
     p.add_argument("--steps", type=int, default=250, help="policy decisions to fly (5 per simulated second)")
     p.add_argument("--speedup", type=float, default=1.0, help="simulated seconds per wall second")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=None,
+                   help="the SITL's seed (noise; and the start heading on a map without yaw_deg) [none: east]")
     p.add_argument("--altitude", type=float, default=1.5, help="takeoff altitude, m")
     p.add_argument("--out", type=Path, help="output directory [runs/fly-<time>]")
     p.add_argument("--link", choices=["tcp", "serial"], default="tcp",
@@ -487,18 +519,21 @@ class Rig:
 
     def __init__(self, out: Path, sitl_bin: Path, companion_bin: Path, model: Path, map_path: Path,
                  speedup: float, seed: int = 0, max_steps: int | None = None, position_interval_us: int = 50_000,
-                 companion_extra: list[str] | None = None, pilot_class: type = RecordingPilot):
+                 companion_extra: list[str] | None = None, pilot_class: type = RecordingPilot,
+                 sitl_extra: list[str] | None = None, record_depth: bool = True):
         out.mkdir(parents=True, exist_ok=True)
         self.out = out
         self.gcs_port, comp_port = unique_free_port(), unique_free_port()
         depth_port = unique_free_port(socket.SOCK_DGRAM)
         links = [f"tcpin:127.0.0.1:{self.gcs_port}", f"tcpin:127.0.0.1:{comp_port}"]
-        self.sitl = start_sitl(sitl_bin, out, map_path, speedup, seed, links, f"127.0.0.1:{depth_port}")
+        self.sitl = start_sitl(sitl_bin, out, map_path, speedup, seed, links, f"127.0.0.1:{depth_port}",
+                               sitl_extra)
         self.companion = None
         self.pilot = None
         try:
             self.companion = start_companion(companion_bin, out, model, f"tcpout:127.0.0.1:{comp_port}",
-                                             f"127.0.0.1:{depth_port}", max_steps, companion_extra)
+                                             f"127.0.0.1:{depth_port}", max_steps, companion_extra,
+                                             record_depth)
             self.pilot = pilot_class(f"tcp:127.0.0.1:{self.gcs_port}")
             if position_interval_us:
                 self.pilot.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,

@@ -4,6 +4,8 @@ use std::path::PathBuf;
 
 use depthnav_contract::link::LinkAddress;
 use depthnav_contract::wire::DEFAULT_DEPTH_PORT;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use super::geo::GeoOrigin;
 use super::server::RunConfig;
@@ -23,9 +25,15 @@ pub struct RunArgs {
     /// parameter.
     #[arg(long, default_value_t = 1.0, value_name = "N")]
     pub speedup: f32,
-    /// Seed for the sensor-noise generator.
-    #[arg(long, default_value_t = 0, value_name = "S")]
-    pub seed: u64,
+    /// Seed for the sensor-noise and fault generators and, on a map without `yaw_deg`, the start
+    /// heading (uniform in [0°, 360°), as training draws it). Without it: seed 0, facing east (or
+    /// the map's `yaw_deg`).
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Draw the start heading from --seed even when the map sets `yaw_deg` (as `train eval` does
+    /// on every map).
+    #[arg(long, requires = "seed")]
+    pub random_yaw: bool,
     /// A MAVLink link: tcpin:IP:PORT, tcpout:HOST:PORT, udpin:IP:PORT, udpout:HOST:PORT,
     /// serial:DEV:BAUD. Repeat for several; any given replaces the defaults (tcpin:127.0.0.1:5760,
     /// tcpin:127.0.0.1:5762, udpout:127.0.0.1:14550).
@@ -59,12 +67,72 @@ impl RunArgs {
         Ok(RunConfig {
             map,
             speedup: self.speedup,
-            seed: self.seed,
+            seed: self.seed.unwrap_or(0),
+            heading: match (self.seed, self.random_yaw) {
+                (None, _) => HeadingRule::MapOrEast,
+                (Some(seed), false) => HeadingRule::MapOrSeed(seed),
+                (Some(seed), true) => HeadingRule::Seed(seed),
+            },
             links,
             depth_out: self.depth_out,
             home: self.home,
             log_dir: (!self.no_logs).then_some(self.log_dir),
         })
+    }
+}
+
+/// Where the start heading comes from (`--seed`, `--random-yaw`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HeadingRule {
+    /// The map's `yaw_deg`, or east without one (no `--seed`: as before seeds chose headings).
+    MapOrEast,
+    /// The map's `yaw_deg`, or drawn from this seed without one.
+    MapOrSeed(u64),
+    /// Drawn from this seed whatever the map says (`--random-yaw`).
+    Seed(u64),
+}
+
+/// How a start heading was chosen, for the start-up line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HeadingSource {
+    /// The map's `yaw_deg`.
+    Map,
+    /// Neither a map yaw nor a seed: east.
+    East,
+    /// Drawn from this seed.
+    Seed(u64),
+}
+
+/// Mixed into the seed for the heading's generator (the noise generators have their own).
+const HEADING_STREAM: u64 = 0x6865_6164_696e_6721;
+
+/// The start heading drawn from `seed`: rad, counter-clockwise from east (the map's `yaw_deg`
+/// convention), uniform in [0, 2π). The same seed always gives the same heading.
+pub fn draw_heading(seed: u64) -> f32 {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ HEADING_STREAM);
+    rng.random_range(0.0..std::f32::consts::TAU)
+}
+
+impl HeadingRule {
+    /// The start heading (rad, counter-clockwise from east) on a map whose spawn yaw is `map_yaw`.
+    pub fn heading(self, map_yaw: Option<f32>) -> (f32, HeadingSource) {
+        match (self, map_yaw) {
+            (Self::Seed(seed), _) | (Self::MapOrSeed(seed), None) => {
+                (draw_heading(seed), HeadingSource::Seed(seed))
+            }
+            (_, Some(yaw)) => (yaw, HeadingSource::Map),
+            (Self::MapOrEast, None) => (0.0, HeadingSource::East),
+        }
+    }
+}
+
+impl std::fmt::Display for HeadingSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Map => write!(f, "the map's yaw_deg"),
+            Self::East => write!(f, "east: no --seed and no yaw_deg in the map"),
+            Self::Seed(seed) => write!(f, "drawn from --seed {seed}"),
+        }
     }
 }
 
@@ -88,6 +156,51 @@ mod tests {
         assert_eq!(config.depth_out, "127.0.0.1:14600");
         assert_eq!(config.speedup, 1.0);
         assert_eq!(config.log_dir, Some(PathBuf::from("runs/sitl")));
+        assert_eq!(config.seed, 0);
+        assert_eq!(config.heading, HeadingRule::MapOrEast);
+    }
+
+    #[test]
+    fn seed_and_random_yaw_choose_the_heading_rule() {
+        let rule = |args: &[&str]| {
+            let argv = [&["sitl", "--map", "m.toml"][..], args].concat();
+            Cli::try_parse_from(argv).map(|c| c.run.into_config().unwrap().heading)
+        };
+        assert_eq!(rule(&["--seed", "5"]).unwrap(), HeadingRule::MapOrSeed(5));
+        assert_eq!(rule(&["--seed", "5", "--random-yaw"]).unwrap(), HeadingRule::Seed(5));
+        assert!(rule(&["--random-yaw"]).is_err(), "--random-yaw needs --seed");
+    }
+
+    #[test]
+    fn the_same_seed_draws_the_same_heading_and_seeds_spread_over_the_circle() {
+        assert_eq!(draw_heading(8), draw_heading(8));
+        assert_ne!(draw_heading(8), draw_heading(9));
+        let headings: Vec<f32> = (0..400).map(draw_heading).collect();
+        assert!(headings.iter().all(|h| (0.0..std::f32::consts::TAU).contains(h)));
+        // Uniform: every quarter of the circle gets about a quarter of 400 draws.
+        for q in 0..4 {
+            let lo = q as f32 * std::f32::consts::FRAC_PI_2;
+            let n = headings.iter().filter(|&&h| h >= lo && h < lo + std::f32::consts::FRAC_PI_2);
+            let n = n.count();
+            assert!((70..=130).contains(&n), "quarter {q}: {n} of 400");
+        }
+    }
+
+    #[test]
+    fn the_map_yaw_wins_unless_random_yaw() {
+        let yaw = 0.25 * std::f32::consts::PI;
+        let map_yaw = Some(yaw);
+        assert_eq!(HeadingRule::MapOrSeed(3).heading(map_yaw), (yaw, HeadingSource::Map));
+        assert_eq!(HeadingRule::MapOrEast.heading(map_yaw), (yaw, HeadingSource::Map));
+        assert_eq!(HeadingRule::MapOrEast.heading(None), (0.0, HeadingSource::East));
+        assert_eq!(
+            HeadingRule::MapOrSeed(3).heading(None),
+            (draw_heading(3), HeadingSource::Seed(3))
+        );
+        assert_eq!(
+            HeadingRule::Seed(3).heading(map_yaw),
+            (draw_heading(3), HeadingSource::Seed(3))
+        );
     }
 
     #[test]

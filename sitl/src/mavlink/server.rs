@@ -35,6 +35,7 @@ use super::geo::GeoOrigin;
 use super::guided::{GuidedTarget, LocalTarget, MAV_FRAME_LOCAL_NED, Pose, YawTarget, interpret};
 use super::links::{self, LinkEvent, LinkHub};
 use super::mission::Missions;
+use super::options::HeadingRule;
 use super::outbox::{Destination, LinkId, Origin, Outbox, Payload};
 use super::params::{Id, Limits, Params, Startup};
 use super::raw::{self, CommandRequest, MissionItem, encode_command_ack};
@@ -64,6 +65,8 @@ pub struct RunConfig {
     pub speedup: f32,
     /// Seed of the simulator's noise generator.
     pub seed: u64,
+    /// How the start heading is chosen.
+    pub heading: HeadingRule,
     /// MAVLink links to serve.
     pub links: Vec<LinkAddress>,
     /// Where depth frames go, `host:port` (UDP).
@@ -218,7 +221,15 @@ impl Vehicle {
     fn new(config: &RunConfig, world: Arc<World>, depth_to: SocketAddr) -> Result<Self, RunError> {
         let sim_config = SimConfig::default();
         let spawn = world.map().spawn;
-        let spawn = (spawn.position, spawn.yaw.unwrap_or(0.0));
+        let (yaw, source) = config.heading.heading(spawn.yaw);
+        // Scripts read the heading from this line (docs/sitl-mavlink.md).
+        println!(
+            "sitl: spawn at x {:.2} y {:.2}, yaw_deg {:.3} ({source})",
+            spawn.position[0],
+            spawn.position[1],
+            yaw.to_degrees()
+        );
+        let spawn = (spawn.position, yaw);
         let mut sim = Simulator::new(world, sim_config.clone(), config.seed);
         sim.reset_on_ground(spawn.0, spawn.1, config.seed);
         let home = position(&sim);
