@@ -131,6 +131,24 @@ pub struct Config {
     /// Invalid-pixel augmentation: chance per frame that the whole frame is invalid.
     #[arg(long, default_value_t = Config::default().invalid_blank_prob)]
     pub invalid_blank_prob: f32,
+    /// Demonstrations (DQfD): episodes the reactive baseline (`train::reactive`) flies in the
+    /// training worlds before learning, kept in their own buffer for the whole run (0 = none).
+    #[arg(long, default_value_t = Config::default().demo_episodes)]
+    pub demo_episodes: usize,
+    /// Share of every minibatch drawn from the demonstrations.
+    #[arg(long, default_value_t = Config::default().demo_share)]
+    pub demo_share: f32,
+    /// Large-margin term's margin: a non-demonstrated action must score this much below the
+    /// demonstrated one before the term stops pushing.
+    #[arg(long, default_value_t = Config::default().demo_margin)]
+    pub demo_margin: f32,
+    /// Weight of the large-margin term against the TD loss (DQfD's λ₂).
+    #[arg(long, default_value_t = Config::default().demo_margin_weight)]
+    pub demo_margin_weight: f32,
+    /// Gradient updates on the demonstrations alone before the first environment step (DQfD's
+    /// pre-training).
+    #[arg(long, default_value_t = Config::default().pretrain_updates)]
+    pub pretrain_updates: usize,
     /// Keep a resumable copy of the network at every periodic evaluation
     /// (`snapshots/step-N`), to validate candidates afterwards on maps of one's choosing.
     #[arg(long, default_value_t = Config::default().keep_snapshots)]
@@ -179,6 +197,11 @@ impl Default for Config {
             invalid_blob_prob: task.invalid.blob_prob,
             invalid_band_prob: task.invalid.band_prob,
             invalid_blank_prob: task.invalid.blank_prob,
+            demo_episodes: 0,
+            demo_share: 0.25,
+            demo_margin: 0.8,
+            demo_margin_weight: 1.0,
+            pretrain_updates: 0,
             keep_snapshots: false,
         }
     }
@@ -288,6 +311,15 @@ impl Config {
         ];
         if !invalid.iter().all(|p| (0.0..=1.0).contains(p)) {
             return bad("invalid_pixel_max and invalid_{blob,band,blank}_prob must lie in [0, 1]");
+        }
+        if !(0.0..=1.0).contains(&self.demo_share)
+            || !(0.0..f32::INFINITY).contains(&self.demo_margin)
+            || !(0.0..f32::INFINITY).contains(&self.demo_margin_weight)
+        {
+            return bad("demo_share must lie in [0, 1]; demo_margin and demo_margin_weight ≥ 0");
+        }
+        if self.pretrain_updates > 0 && self.demo_episodes == 0 {
+            return bad("pretrain_updates needs demonstrations (demo_episodes > 0)");
         }
         if self.learning_rate.is_nan()
             || self.learning_rate <= 0.0

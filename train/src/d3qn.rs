@@ -7,6 +7,14 @@
 //! with `s' = s_{t+n}` (`n_step = 1` is the textbook target). Truncation at the step limit is not
 //! termination: those transitions still bootstrap. The target network is a copy of
 //! the online one, refreshed every `target_network_frequency` steps.
+//!
+//! With demonstrations (`demo_episodes > 0`) it is DQfD (Hester et al., 2018) on the same reward:
+//! the reactive baseline first flies `demo_episodes` episodes in the training worlds; they stay in
+//! a buffer of their own for the whole run, `pretrain_updates` updates learn from them alone, and
+//! afterwards `demo_share` of every minibatch comes from them. Demonstrated rows add the large-margin
+//! term `λ (max_a [Q(s, a) + m·(a ≠ a_E)] − Q(s, a_E))`, which keeps the demonstrated action on top
+//! where the TD loss alone has no opinion; the TD loss still decides where the agent's own
+//! experience shows better.
 
 use std::fs::File;
 use std::io::Write;
@@ -30,7 +38,11 @@ use crate::checkpoint::{self, CheckpointError, RunState};
 use crate::config::Config;
 use crate::env::Env;
 use crate::net::{NetShape, QNet, observations_tensor};
+use crate::reactive::Reactive;
 use crate::replay::{Batch, NStepQueue, ReplayBuffer};
+
+/// Mixed into the seed of the demonstrations, so a resumed run flies the same ones.
+const DEMO_SEED: u64 = 0xDE40;
 
 /// Why a run stopped early.
 #[derive(Debug, thiserror::Error)]
@@ -159,6 +171,54 @@ pub fn evaluate<E: Env>(
     points
 }
 
+/// The reactive baseline's flights for DQfD: `config.demo_episodes` episodes in `envs` (the
+/// training worlds, taken in turn), as n-step transitions like the agent's. Returns the buffer
+/// and the share of episodes that reached the step limit.
+pub fn collect_demonstrations<E: Env>(envs: &mut [E], config: &Config) -> (ReplayBuffer, f32) {
+    let expert = Reactive::new(depthnav_contract::ObservationSpec::DEFAULT);
+    let obs_len = envs[0].observation_len();
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ DEMO_SEED);
+    let mut demos = ReplayBuffer::new((config.demo_episodes * config.max_steps).max(1), obs_len);
+    let mut queue = NStepQueue::new(config.n_step, config.gamma);
+    let (mut obs, mut next) = (vec![0.0; obs_len], vec![0.0; obs_len]);
+    let mut successes = 0;
+    for episode in 0..config.demo_episodes {
+        let env = &mut envs[episode % envs.len()];
+        env.reset(&mut rng, &mut obs);
+        loop {
+            let action = argmax(&expert.scores(&obs)).unwrap_or(0);
+            let out = env.step(action, &mut next);
+            queue.push(&mut demos, &obs, action, out.reward, &next, out.terminated, out.truncated);
+            std::mem::swap(&mut obs, &mut next);
+            if out.terminated || out.truncated {
+                successes += out.truncated as usize;
+                break;
+            }
+        }
+    }
+    (demos, successes as f32 / config.demo_episodes.max(1) as f32)
+}
+
+/// Fills `batch`: `demo_share` of it from `demos` (when there are any), the rest from `replay`.
+fn sample_batch(
+    rng: &mut ChaCha8Rng,
+    replay: &ReplayBuffer,
+    demos: Option<&ReplayBuffer>,
+    demo_share: f32,
+    batch: &mut Batch,
+) {
+    let k = match demos {
+        Some(d) if !d.is_empty() => {
+            let k = (demo_share * batch.size as f32).round() as usize;
+            d.sample_into(rng, batch, 0..k);
+            k
+        }
+        _ => 0,
+    };
+    replay.sample_into(rng, batch, k..batch.size);
+    batch.demo_rows = k;
+}
+
 /// Trains a policy on `envs` (as many as `config.num_envs`), evaluating on `eval_envs` (one per
 /// eval map) and writing logs and checkpoints to `run_dir`. With `resume`, continues from that
 /// checkpoint directory.
@@ -206,6 +266,20 @@ pub fn train<E: Env>(
     let huber = HuberLossConfig::new(config.huber_delta).init();
     let mut replay = ReplayBuffer::new(config.buffer_size, obs_len);
     let mut batch = Batch::new(config.batch_size, obs_len);
+    let demos = if config.demo_episodes > 0 {
+        let clock = Instant::now();
+        let (demos, success) = collect_demonstrations(&mut envs, config);
+        println!(
+            "demonstrations: {} episodes of the reactive baseline, {} transitions, {:.0}% complete, {:.1} s",
+            config.demo_episodes,
+            demos.len(),
+            100.0 * success,
+            clock.elapsed().as_secs_f32()
+        );
+        Some(demos)
+    } else {
+        None
+    };
     let mut n_step: Vec<NStepQueue> =
         (0..envs.len()).map(|_| NStepQueue::new(config.n_step, config.gamma)).collect();
     let mut logs = Logs {
@@ -221,6 +295,45 @@ pub fn train<E: Env>(
         )?,
         eval: open_log(run_dir, "eval.csv", "global_step,map,success_rate,mean_steps,mean_return")?,
     };
+
+    // ALGO LOGIC: DQfD pre-training, on the demonstrations alone (not again on a resume).
+    if let Some(demos) = demos.as_ref().filter(|_| state.updates == 0) {
+        let clock = Instant::now();
+        let target_every = (config.target_network_frequency / config.train_frequency).max(1);
+        for u in 0..config.pretrain_updates {
+            demos.sample(&mut rng, &mut batch);
+            batch.demo_rows = batch.size;
+            let (loss, mean_q);
+            (online, loss, mean_q) = update(
+                online,
+                &target,
+                &mut optimizer,
+                &batch,
+                config,
+                &huber,
+                &shape,
+                &device,
+                &ad_device,
+            );
+            state.updates += 1;
+            if (u + 1) % target_every == 0 {
+                target = online.valid();
+            }
+            if state.updates % 100 == 0 {
+                let rate = state.updates as f32 / clock.elapsed().as_secs_f32();
+                writeln!(logs.updates, "0,{},{loss:.5},{mean_q:.3},{rate:.2},0", state.updates)
+                    .map_err(io(run_dir))?;
+            }
+            if show_progress && (u + 1) % 1000 == 0 {
+                println!(
+                    "pre-training {}/{} loss {loss:.3} q {mean_q:.1}",
+                    u + 1,
+                    config.pretrain_updates
+                );
+            }
+        }
+        target = online.valid();
+    }
 
     let n_envs = envs.len();
     let mut obs = vec![0.0f32; n_envs * obs_len];
@@ -314,7 +427,7 @@ pub fn train<E: Env>(
             let due =
                 state.global_step / config.train_frequency - step_before / config.train_frequency;
             for _ in 0..due {
-                replay.sample(&mut rng, &mut batch);
+                sample_batch(&mut rng, &replay, demos.as_ref(), config.demo_share, &mut batch);
                 let (loss, mean_q);
                 (online, loss, mean_q) = update(
                     online,
@@ -476,9 +589,24 @@ pub fn update(
     let obs = observations_tensor(&batch.obs, b, shape, ad_device);
     let actions =
         Tensor::<2, Int>::from_data(TensorData::new(batch.actions.clone(), [b, 1]), ad_device);
-    let q_sa = online.forward(obs).gather(1, actions);
+    let q_all = online.forward(obs);
+    let q_sa = q_all.clone().gather(1, actions);
     let y = Tensor::<2>::from_data(TensorData::new(y, [b, 1]), ad_device);
-    let loss = huber.forward(q_sa.clone(), y, Reduction::Mean);
+    let mut loss = huber.forward(q_sa.clone(), y, Reduction::Mean);
+    // DQfD's large-margin term on the demonstrated rows.
+    let k = batch.demo_rows;
+    if k > 0 && config.demo_margin_weight > 0.0 {
+        let margins: Vec<f32> = batch.actions[..k]
+            .iter()
+            .flat_map(|&a| {
+                (0..NUM_ACTIONS as i64).map(move |i| if i == a { 0.0 } else { config.demo_margin })
+            })
+            .collect();
+        let margins = Tensor::<2>::from_data(TensorData::new(margins, [k, NUM_ACTIONS]), ad_device);
+        let best_other = (q_all.narrow(0, 0, k) + margins).max_dim(1);
+        let margin_loss = (best_other - q_sa.clone().narrow(0, 0, k)).mean();
+        loss = loss + margin_loss.mul_scalar(config.demo_margin_weight);
+    }
     let mean_q = q_sa.inner().mean().into_scalar_f32();
     let loss_value = loss.clone().inner().into_scalar_f32();
 

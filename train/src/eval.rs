@@ -59,6 +59,9 @@ pub struct MapResult {
     pub collisions: usize,
     /// Share of all steps flown at 0.8 m/s.
     pub fast_share: f32,
+    /// Mean return per trial under the paper's reward: what a policy earns by flying fast and
+    /// straight, which a rule that survives by circling does not.
+    pub mean_return: f32,
     /// Every trial.
     pub trials: Vec<Trial>,
 }
@@ -159,6 +162,7 @@ pub fn evaluate_map(
         mean_distance_m: results.iter().map(|t| t.distance_m).sum::<f32>() / n,
         collisions: results.iter().filter(|t| t.collision.is_some()).count(),
         fast_share: fast_steps / total_steps.max(1) as f32,
+        mean_return: results.iter().map(|t| t.return_).sum::<f32>() / n,
         trials: results,
     })
 }
@@ -184,6 +188,7 @@ pub fn table(results: &[MapResult]) -> String {
             "Steps at 0.8 m/s".into(),
             results.iter().map(|r| format!("{:.0}%", 100.0 * r.fast_share)).collect(),
         ),
+        ("Mean return".into(), results.iter().map(|r| format!("{:.0}", r.mean_return)).collect()),
     ];
     let label_w = rows.iter().map(|r| r.0.len()).max().unwrap_or(0);
     let col_w: Vec<usize> = (0..results.len())

@@ -2,26 +2,32 @@
 //! a network (`train eval --policy reactive`), so every result says how much learning adds.
 //!
 //! From the newest frame of the observation (the contract's normalised depth, so it sees exactly
-//! what the network sees, invalid pixels as blocked): the nearest depth per column over the middle
-//! rows (the flight altitude's band), then for each action the clearance in a body-wide band of
-//! columns around where its yaw rate heads one second ahead. The widest-open heading wins; it is
-//! flown fast only when it is clear well ahead, and turning costs a little so that straight ahead
-//! wins ties. Its "Q-values" are these scores, so `argmax` picks as for a network.
+//! what the network sees): the nearest depth per column over the middle rows (the flight
+//! altitude's band), then for each action the clearance in a body-wide band of columns around
+//! where its yaw rate heads [`LOOK_AHEAD_S`] ahead. The widest-open heading wins, clearance
+//! counting up to [`CLEAR_ENOUGH_M`] (clear enough is clear, so the least turn wins among clear
+//! ones); it is flown fast only when straight ahead is clear for [`FAST_CLEARANCE_M`]. Invalid
+//! pixels are skipped unless they are at least half of a column's band, which then reads as
+//! blocked. Its "Q-values" are these scores, so `argmax` picks as for a network.
+//!
+//! The constants were chosen by a grid search (docs/training.md) on the training map and the
+//! held-out rooms 2001–2010 only; maps a, b, c and rooms 2011–2020 never took part.
 
-use depthnav_contract::{ACTIONS, NUM_ACTIONS, ObservationSpec};
+use depthnav_contract::{ACTIONS, INVALID_NORMALISED, NUM_ACTIONS, ObservationSpec};
 
 /// How far ahead a yaw rate's heading is taken, s.
-const LOOK_AHEAD_S: f32 = 1.0;
+pub const LOOK_AHEAD_S: f32 = 1.0;
 /// Camera horizontal field of view, degrees (the simulator's and the companion's default).
 const HFOV_DEG: f32 = 90.0;
-/// Share of the image width the body spans at 1 m (0.6 m through 90°).
-const BODY_BAND: f32 = 0.3;
-/// Clearance (m) below which the slow speed is flown.
-const FAST_CLEARANCE_M: f32 = 3.5;
+/// Share of the image width a heading's clearance is taken over (0.6 m, the body, at 1 m).
+pub const BODY_BAND: f32 = 0.3;
+/// Clearance straight ahead (m) below which the slow speed is flown.
+pub const FAST_CLEARANCE_M: f32 = 1.5;
 /// Clearance (m) that counts as fully clear.
-const CLEAR_ENOUGH_M: f32 = 2.0;
-/// Score lost per rad/s of yaw rate, m: straight ahead wins ties.
-const TURN_COST_M: f32 = 0.1;
+pub const CLEAR_ENOUGH_M: f32 = 2.0;
+/// Score lost per rad/s of yaw rate, m: straight ahead wins among the clear enough, so the rule
+/// flies straight in the open instead of circling (which would also never collide).
+pub const TURN_COST_M: f32 = 0.1;
 
 /// The reactive rule.
 #[derive(Debug, Clone)]
@@ -51,23 +57,32 @@ impl Reactive {
         let nearest: Vec<f32> = (0..w)
             .map(|c| {
                 let u = (c as f32 + 0.5 - w as f32 / 2.0) / (w as f32 / 2.0) * half_fov.tan();
-                let depth = rows.clone().map(|r| newest[r * w + c]).fold(1.0f32, f32::min);
+                let band = rows.clone().map(|r| newest[r * w + c]);
+                let invalid = band.clone().filter(|&d| d == INVALID_NORMALISED).count();
+                let depth = if 2 * invalid >= rows.len() {
+                    0.0
+                } else {
+                    band.filter(|&d| d != INVALID_NORMALISED).fold(1.0f32, f32::min)
+                };
                 depth * self.spec.max_depth_m * (1.0 + u * u).sqrt()
             })
             .collect();
         let half_band = ((BODY_BAND * w as f32) / 2.0).round() as isize;
+        let clearance_around = |centre: isize| {
+            let band = (centre - half_band).max(0) as usize
+                ..((centre + half_band).min(w as isize - 1) + 1) as usize;
+            nearest[band].iter().copied().fold(f32::INFINITY, f32::min)
+        };
+        let fast_fits = clearance_around(w as isize / 2) >= FAST_CLEARANCE_M;
         let mut scores = [0.0; NUM_ACTIONS];
         for (score, action) in scores.iter_mut().zip(ACTIONS.iter()) {
             // A left (positive) yaw heads toward the lower column indices.
             let turn = (action.yaw_rate_rps * LOOK_AHEAD_S / half_fov).clamp(-1.0, 1.0);
             let centre = ((1.0 - turn) * w as f32 / 2.0) as isize;
-            let band = (centre - half_band).max(0) as usize
-                ..((centre + half_band).min(w as isize - 1) + 1) as usize;
-            let clearance = nearest[band].iter().copied().fold(f32::INFINITY, f32::min);
-            let fast = action.forward_mps > 0.6;
-            let speed_fits = fast == (clearance >= FAST_CLEARANCE_M);
-            // Clear enough is clear: the least turn that is clear enough wins, and among equals the
-            // first in the table (left), so the rule commits to a side instead of dithering.
+            let clearance = clearance_around(centre);
+            let speed_fits = (action.forward_mps > 0.6) == fast_fits;
+            // Clear enough is clear: the least turn that is clear enough wins, and among equals
+            // the first in the table (left), so the rule commits to a side instead of dithering.
             *score = clearance.min(CLEAR_ENOUGH_M) - TURN_COST_M * action.yaw_rate_rps.abs()
                 + if speed_fits { 1.0 } else { 0.0 };
         }

@@ -25,6 +25,8 @@ pub struct Batch {
     /// `[size]` discount of the bootstrapped value: `γ^m` after `m` steps, 0 where the episode
     /// terminated (collision). Truncation at the step limit is not termination: it bootstraps.
     pub discounts: Vec<f32>,
+    /// Rows `0..demo_rows` are demonstrations: the large-margin term applies to them only.
+    pub demo_rows: usize,
 }
 
 impl Batch {
@@ -37,6 +39,7 @@ impl Batch {
             actions: vec![0; size],
             rewards: vec![0.0; size],
             discounts: vec![0.0; size],
+            demo_rows: 0,
         }
     }
 }
@@ -124,9 +127,20 @@ impl ReplayBuffer {
 
     /// Fills `batch` with `batch.size` transitions drawn uniformly with replacement.
     pub fn sample(&self, rng: &mut impl rand::Rng, batch: &mut Batch) {
+        self.sample_into(rng, batch, 0..batch.size);
+    }
+
+    /// Fills rows `rows` of `batch` with transitions drawn uniformly with replacement (a batch
+    /// can mix buffers: demonstrations and the agent's own flights).
+    pub fn sample_into(
+        &self,
+        rng: &mut impl rand::Rng,
+        batch: &mut Batch,
+        rows: std::ops::Range<usize>,
+    ) {
         assert!(!self.is_empty(), "cannot sample an empty replay buffer");
         let n = self.obs_len;
-        for k in 0..batch.size {
+        for k in rows {
             let i = rng.random_range(0..self.len);
             for (dst, &b) in
                 batch.obs[k * n..(k + 1) * n].iter_mut().zip(&self.obs[i * n..(i + 1) * n])

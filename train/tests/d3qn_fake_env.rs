@@ -162,3 +162,87 @@ fn a_damaged_checkpoint_is_a_clear_error() {
     assert!(err.to_string().contains("online.bpk"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// DQfD's large-margin term: on demonstrated rows the loss is the TD loss plus
+/// `λ · mean(max_a [Q(s, a) + m·(a ≠ a_E)] − Q(s, a_E))`, computed here by hand from the network's
+/// Q-values; without demonstrated rows it is the TD loss alone; and updates on demonstrations
+/// alone put the demonstrated action on top by about the margin.
+#[test]
+fn the_large_margin_term_teaches_the_demonstrated_action() {
+    use burn::module::Module;
+    use burn::nn::loss::HuberLossConfig;
+    use burn::optim::{AdamConfig, ModuleOptimizer};
+    use train::net::QNet;
+    use train::replay::Batch;
+
+    let config = Config {
+        conv_channels: vec![4, 8, 8],
+        hidden: 32,
+        learning_rate: 1e-3,
+        demo_margin: 0.8,
+        demo_margin_weight: 1.0,
+        ..Config::default()
+    };
+    let shape = config.net_shape();
+    let device = Device::flex();
+    device.seed(3);
+    let ad_device = device.clone().autodiff();
+    let huber = HuberLossConfig::new(config.huber_delta).init();
+    let online = QNet::new(&shape, &ad_device);
+    let target = online.valid();
+    let n = shape.input_len();
+    let mut batch = Batch::new(8, n);
+    batch.obs.fill(0.5);
+    batch.next_obs.fill(0.5);
+    batch.actions.fill(4);
+    batch.discounts.fill(0.0);
+    let q_of = |net: &QNet| -> Vec<f32> {
+        net.forward(observations_tensor(&batch.obs[..n], 1, &shape, &device))
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap()
+    };
+    let q = q_of(&online.valid());
+    let by_hand = q
+        .iter()
+        .enumerate()
+        .map(|(a, &v)| v + if a == 4 { 0.0 } else { config.demo_margin })
+        .fold(f32::NEG_INFINITY, f32::max)
+        - q[4];
+
+    let adam = || -> ModuleOptimizer { AdamConfig::new().init() };
+    let (opt_td, opt_demo) = (&mut adam(), &mut adam());
+    let td_only = d3qn::update(
+        online.clone(),
+        &target,
+        opt_td,
+        &batch,
+        &config,
+        &huber,
+        &shape,
+        &device,
+        &ad_device,
+    )
+    .1;
+    batch.demo_rows = batch.size;
+    let (mut online, with_margin, _) = d3qn::update(
+        online, &target, opt_demo, &batch, &config, &huber, &shape, &device, &ad_device,
+    );
+    assert!(by_hand > 0.0, "a fresh network does not already lead by the margin: {q:?}");
+    assert!(
+        (with_margin - td_only - by_hand).abs() < 1e-4,
+        "margin term {} vs {by_hand} by hand",
+        with_margin - td_only
+    );
+
+    for _ in 0..300 {
+        (online, _, _) = d3qn::update(
+            online, &target, opt_demo, &batch, &config, &huber, &shape, &device, &ad_device,
+        );
+    }
+    let q = q_of(&online.valid());
+    let best_other = q.iter().enumerate().filter(|(a, _)| *a != 4).map(|(_, &v)| v);
+    let lead = q[4] - best_other.fold(f32::NEG_INFINITY, f32::max);
+    assert_eq!(argmax(&q), Some(4), "{q:?}");
+    assert!(lead > 0.5, "the demonstrated action leads by {lead}: {q:?}");
+}
