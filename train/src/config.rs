@@ -135,6 +135,10 @@ pub struct Config {
     /// training worlds before learning, kept in their own buffer for the whole run (0 = none).
     #[arg(long, default_value_t = Config::default().demo_episodes)]
     pub demo_episodes: usize,
+    /// The demonstrating rule's constants: look-ahead s, band share, fast clearance m, clear-enough
+    /// m, turn cost m (`train::reactive::ReactiveParams`; default the tuned baseline).
+    #[arg(long, value_delimiter = ',', default_values_t = Config::default().demo_expert)]
+    pub demo_expert: Vec<f32>,
     /// Share of every minibatch drawn from the demonstrations.
     #[arg(long, default_value_t = Config::default().demo_share)]
     pub demo_share: f32,
@@ -198,6 +202,7 @@ impl Default for Config {
             invalid_band_prob: task.invalid.band_prob,
             invalid_blank_prob: task.invalid.blank_prob,
             demo_episodes: 0,
+            demo_expert: crate::reactive::ReactiveParams::TUNED.to_vec(),
             demo_share: 0.25,
             demo_margin: 0.8,
             demo_margin_weight: 1.0,
@@ -317,6 +322,9 @@ impl Config {
             || !(0.0..f32::INFINITY).contains(&self.demo_margin_weight)
         {
             return bad("demo_share must lie in [0, 1]; demo_margin and demo_margin_weight ≥ 0");
+        }
+        if crate::reactive::ReactiveParams::from_slice(&self.demo_expert).is_none() {
+            return bad("demo_expert must be five numbers (train::reactive::ReactiveParams)");
         }
         if self.pretrain_updates > 0 && self.demo_episodes == 0 {
             return bad("pretrain_updates needs demonstrations (demo_episodes > 0)");

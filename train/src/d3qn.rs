@@ -38,7 +38,7 @@ use crate::checkpoint::{self, CheckpointError, RunState};
 use crate::config::Config;
 use crate::env::Env;
 use crate::net::{NetShape, QNet, observations_tensor};
-use crate::reactive::Reactive;
+use crate::reactive::{Reactive, ReactiveParams};
 use crate::replay::{Batch, NStepQueue, ReplayBuffer};
 
 /// Mixed into the seed of the demonstrations, so a resumed run flies the same ones.
@@ -175,7 +175,8 @@ pub fn evaluate<E: Env>(
 /// training worlds, taken in turn), as n-step transitions like the agent's. Returns the buffer
 /// and the share of episodes that reached the step limit.
 pub fn collect_demonstrations<E: Env>(envs: &mut [E], config: &Config) -> (ReplayBuffer, f32) {
-    let expert = Reactive::new(depthnav_contract::ObservationSpec::DEFAULT);
+    let params = ReactiveParams::from_slice(&config.demo_expert).expect("validated config");
+    let expert = Reactive::with_params(depthnav_contract::ObservationSpec::DEFAULT, params);
     let obs_len = envs[0].observation_len();
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ DEMO_SEED);
     let mut demos = ReplayBuffer::new((config.demo_episodes * config.max_steps).max(1), obs_len);

@@ -59,6 +59,9 @@ pub struct MapResult {
     pub collisions: usize,
     /// Share of all steps flown at 0.8 m/s.
     pub fast_share: f32,
+    /// The map's own start heading (`yaw_deg`), which evaluation overrides: as in the paper, every
+    /// trial draws its heading.
+    pub map_yaw_deg: Option<f32>,
     /// Mean return per trial under the paper's reward: what a policy earns by flying fast and
     /// straight, which a rule that survives by circling does not.
     pub mean_return: f32,
@@ -162,6 +165,7 @@ pub fn evaluate_map(
         mean_distance_m: results.iter().map(|t| t.distance_m).sum::<f32>() / n,
         collisions: results.iter().filter(|t| t.collision.is_some()).count(),
         fast_share: fast_steps / total_steps.max(1) as f32,
+        map_yaw_deg: world.map().spawn.yaw.map(f32::to_degrees),
         mean_return: results.iter().map(|t| t.return_).sum::<f32>() / n,
         trials: results,
     })

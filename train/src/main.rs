@@ -381,6 +381,12 @@ fn evaluate(
             r.average_steps,
             png.display()
         );
+        if let Some(yaw) = r.map_yaw_deg {
+            println!(
+                "  note: {} sets yaw_deg {yaw:.0}; as in the paper, each trial draws its own heading",
+                map.display()
+            );
+        }
         results.push(r);
     }
     let table = eval::table(&results);

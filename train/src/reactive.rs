@@ -4,9 +4,9 @@
 //! From the newest frame of the observation (the contract's normalised depth, so it sees exactly
 //! what the network sees): the nearest depth per column over the middle rows (the flight
 //! altitude's band), then for each action the clearance in a body-wide band of columns around
-//! where its yaw rate heads [`LOOK_AHEAD_S`] ahead. The widest-open heading wins, clearance
-//! counting up to [`CLEAR_ENOUGH_M`] (clear enough is clear, so the least turn wins among clear
-//! ones); it is flown fast only when straight ahead is clear for [`FAST_CLEARANCE_M`]. Invalid
+//! where its yaw rate heads a little ahead. The widest-open heading wins, clearance counting up
+//! to "clear enough" (so the least turn wins among clear ones); it is flown fast only when
+//! straight ahead is clear for a set distance ([`ReactiveParams`]). Invalid
 //! pixels are skipped unless they are at least half of a column's band, which then reads as
 //! blocked. Its "Q-values" are these scores, so `argmax` picks as for a network.
 //!
@@ -15,30 +15,80 @@
 
 use depthnav_contract::{ACTIONS, INVALID_NORMALISED, NUM_ACTIONS, ObservationSpec};
 
-/// How far ahead a yaw rate's heading is taken, s.
-pub const LOOK_AHEAD_S: f32 = 1.0;
 /// Camera horizontal field of view, degrees (the simulator's and the companion's default).
 const HFOV_DEG: f32 = 90.0;
-/// Share of the image width a heading's clearance is taken over (0.6 m, the body, at 1 m).
-pub const BODY_BAND: f32 = 0.3;
-/// Clearance straight ahead (m) below which the slow speed is flown.
-pub const FAST_CLEARANCE_M: f32 = 1.5;
-/// Clearance (m) that counts as fully clear.
-pub const CLEAR_ENOUGH_M: f32 = 2.0;
-/// Score lost per rad/s of yaw rate, m: straight ahead wins among the clear enough, so the rule
-/// flies straight in the open instead of circling (which would also never collide).
-pub const TURN_COST_M: f32 = 0.1;
+
+/// The rule's five constants.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReactiveParams {
+    /// How far ahead a yaw rate's heading is taken, s.
+    pub look_ahead_s: f32,
+    /// Share of the image width a heading's clearance is taken over (0.3: the body, 0.6 m, at 1 m).
+    pub body_band: f32,
+    /// Clearance straight ahead (m) below which the slow speed is flown.
+    pub fast_clearance_m: f32,
+    /// Clearance (m) that counts as fully clear.
+    pub clear_enough_m: f32,
+    /// Score lost per rad/s of yaw rate, m: straight ahead wins among the clear enough, so the
+    /// rule flies straight in the open instead of circling (which would also never collide).
+    pub turn_cost_m: f32,
+}
+
+impl ReactiveParams {
+    /// The baseline: a grid search and a coordinate search on the training map and rooms
+    /// 2001–2010 (docs/training.md).
+    pub const TUNED: Self = Self {
+        look_ahead_s: 1.2,
+        body_band: 0.3,
+        fast_clearance_m: 1.8,
+        clear_enough_m: 1.8,
+        turn_cost_m: 0.03,
+    };
+
+    /// The five as a list, in the order of the fields (a config's `demo_expert`).
+    pub fn to_vec(self) -> Vec<f32> {
+        vec![
+            self.look_ahead_s,
+            self.body_band,
+            self.fast_clearance_m,
+            self.clear_enough_m,
+            self.turn_cost_m,
+        ]
+    }
+
+    /// From a list in the order of the fields; `None` unless there are five.
+    pub fn from_slice(v: &[f32]) -> Option<Self> {
+        match *v {
+            [look_ahead_s, body_band, fast_clearance_m, clear_enough_m, turn_cost_m] => {
+                Some(Self {
+                    look_ahead_s,
+                    body_band,
+                    fast_clearance_m,
+                    clear_enough_m,
+                    turn_cost_m,
+                })
+            }
+            _ => None,
+        }
+    }
+}
 
 /// The reactive rule.
 #[derive(Debug, Clone)]
 pub struct Reactive {
     spec: ObservationSpec,
+    params: ReactiveParams,
 }
 
 impl Reactive {
-    /// The rule for observations of `spec`.
+    /// The tuned rule for observations of `spec`.
     pub fn new(spec: ObservationSpec) -> Self {
-        Self { spec }
+        Self::with_params(spec, ReactiveParams::TUNED)
+    }
+
+    /// The rule with other constants (a DQfD run's expert as it was when the run began).
+    pub fn with_params(spec: ObservationSpec, params: ReactiveParams) -> Self {
+        Self { spec, params }
     }
 
     /// The observation spec it reads.
@@ -48,6 +98,7 @@ impl Reactive {
 
     /// One score per action, in the order of `ACTIONS`, for one observation.
     pub fn scores(&self, obs: &[f32]) -> [f32; NUM_ACTIONS] {
+        let p = &self.params;
         let (w, h) = (self.spec.width, self.spec.height);
         let newest = &obs[(self.spec.stack - 1) * w * h..self.spec.stack * w * h];
         let rows = h / 3..h - h / 3;
@@ -67,23 +118,23 @@ impl Reactive {
                 depth * self.spec.max_depth_m * (1.0 + u * u).sqrt()
             })
             .collect();
-        let half_band = ((BODY_BAND * w as f32) / 2.0).round() as isize;
+        let half_band = ((p.body_band * w as f32) / 2.0).round() as isize;
         let clearance_around = |centre: isize| {
             let band = (centre - half_band).max(0) as usize
                 ..((centre + half_band).min(w as isize - 1) + 1) as usize;
             nearest[band].iter().copied().fold(f32::INFINITY, f32::min)
         };
-        let fast_fits = clearance_around(w as isize / 2) >= FAST_CLEARANCE_M;
+        let fast_fits = clearance_around(w as isize / 2) >= p.fast_clearance_m;
         let mut scores = [0.0; NUM_ACTIONS];
         for (score, action) in scores.iter_mut().zip(ACTIONS.iter()) {
             // A left (positive) yaw heads toward the lower column indices.
-            let turn = (action.yaw_rate_rps * LOOK_AHEAD_S / half_fov).clamp(-1.0, 1.0);
+            let turn = (action.yaw_rate_rps * p.look_ahead_s / half_fov).clamp(-1.0, 1.0);
             let centre = ((1.0 - turn) * w as f32 / 2.0) as isize;
             let clearance = clearance_around(centre);
             let speed_fits = (action.forward_mps > 0.6) == fast_fits;
             // Clear enough is clear: the least turn that is clear enough wins, and among equals
             // the first in the table (left), so the rule commits to a side instead of dithering.
-            *score = clearance.min(CLEAR_ENOUGH_M) - TURN_COST_M * action.yaw_rate_rps.abs()
+            *score = clearance.min(p.clear_enough_m) - p.turn_cost_m * action.yaw_rate_rps.abs()
                 + if speed_fits { 1.0 } else { 0.0 };
         }
         scores
