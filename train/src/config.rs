@@ -119,6 +119,10 @@ pub struct Config {
     /// Shares of the random rooms' obstacle kinds, comma-separated: cylinder, person, pillar, wall.
     #[arg(long, value_delimiter = ',', default_values_t = Config::default().room_kind_weights)]
     pub room_kind_weights: Vec<u32>,
+    /// Chance that a random training room is instead a room of a layout family
+    /// (sitl::map::families: aisles, offices, crowds, colonnades, halls, L-shaped, two rooms).
+    #[arg(long, default_value_t = Config::default().room_family_prob)]
+    pub room_family_prob: f32,
     /// Invalid-pixel augmentation: per frame, a hole rate drawn from [0, this] (0 = off).
     #[arg(long, default_value_t = Config::default().invalid_pixel_max)]
     pub invalid_pixel_max: f32,
@@ -197,6 +201,7 @@ impl Default for Config {
             room_prob: task.room_prob,
             room_corridor_prob: task.room_corridor_prob,
             room_kind_weights: task.room_kind_weights.to_vec(),
+            room_family_prob: task.room_family_prob,
             invalid_pixel_max: task.invalid.pixel_max,
             invalid_blob_prob: task.invalid.blob_prob,
             invalid_band_prob: task.invalid.band_prob,
@@ -300,12 +305,18 @@ impl Config {
         if self.buffer_size < self.batch_size {
             return bad("buffer_size must hold at least one batch");
         }
-        if ![self.gamma, self.random_spawn_prob, self.room_prob, self.room_corridor_prob]
-            .iter()
-            .all(|p| (0.0..=1.0).contains(p))
+        if ![
+            self.gamma,
+            self.random_spawn_prob,
+            self.room_prob,
+            self.room_corridor_prob,
+            self.room_family_prob,
+        ]
+        .iter()
+        .all(|p| (0.0..=1.0).contains(p))
         {
             return bad(
-                "gamma, random_spawn_prob, room_prob and room_corridor_prob must lie in [0, 1]",
+                "gamma, random_spawn_prob, room_prob, room_corridor_prob and room_family_prob must lie in [0, 1]",
             );
         }
         let invalid = [
@@ -351,6 +362,7 @@ impl Config {
             room_corridor_prob: self.room_corridor_prob,
             // validate() has checked there are four.
             room_kind_weights: self.room_kind_weights.clone().try_into().unwrap_or_default(),
+            room_family_prob: self.room_family_prob,
             invalid: InvalidPixels {
                 pixel_max: self.invalid_pixel_max,
                 blob_prob: self.invalid_blob_prob,

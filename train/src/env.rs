@@ -16,6 +16,7 @@ use depthnav_contract::{
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use sitl::map::families::{Family, family_room};
 use sitl::map::generate::{RoomConfig, random_room};
 use sitl::sensors::InvalidPixels;
 use sitl::sim::{SimConfig, Simulator};
@@ -88,6 +89,9 @@ pub struct TaskConfig {
     pub room_corridor_prob: f32,
     /// Shares of the random rooms' obstacle kinds ([`RoomConfig::kind_weights`]).
     pub room_kind_weights: [u32; 4],
+    /// Chance that a random room is instead a room of a layout family
+    /// ([`sitl::map::families`]: aisles, offices, crowds, …), the family drawn uniformly (0 = off).
+    pub room_family_prob: f32,
     /// Invalid pixels drawn into every depth frame (augmentation; off = the paper's clean camera).
     #[serde(skip)]
     pub invalid: InvalidPixels,
@@ -104,14 +108,25 @@ impl Default for TaskConfig {
             room_prob: 0.0,
             room_corridor_prob: RoomConfig::default().corridor_prob,
             room_kind_weights: RoomConfig::default().kind_weights,
+            room_family_prob: 0.0,
             invalid: InvalidPixels::default(),
         }
     }
 }
 
-/// The world of a map file, or of `room:SEED`: the random training room of that seed
-/// ([`random_room`]), for evaluating on layouts that are neither the training map nor an unseen map.
+/// The world of a map file, of `room:SEED` (the random training room of that seed,
+/// [`random_room`]) or of `FAMILY:SEED` (a layout family's room, [`family_room`], e.g. `hall:7`):
+/// layouts that are neither the training map nor an unseen map, for choosing checkpoints.
 pub fn load_world(path: &Path) -> Result<World, String> {
+    if let Some((family, seed)) = path.to_str().and_then(|p| p.split_once(':'))
+        && let Ok(family) = family.parse::<Family>()
+    {
+        let seed: u64 = seed
+            .parse()
+            .map_err(|_| format!("{}: {family}:SEED needs a number", path.display()))?;
+        let mut rng = <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+        return Ok(World::from_map(family_room(&mut rng, family, &seed.to_string())));
+    }
     if let Some(seed) = path.to_str().and_then(|p| p.strip_prefix("room:")) {
         let seed: u64 =
             seed.parse().map_err(|_| format!("{}: room:SEED needs a number", path.display()))?;
@@ -286,7 +301,15 @@ impl Env for NavEnv {
                 kind_weights: self.task.room_kind_weights,
                 ..RoomConfig::default()
             };
-            let room = random_room(rng, &rooms, &self.rooms_made.to_string());
+            let name = self.rooms_made.to_string();
+            let room = if self.task.room_family_prob > 0.0
+                && rng.random::<f32>() < self.task.room_family_prob
+            {
+                let family = Family::ALL[rng.random_range(0..Family::ALL.len())];
+                family_room(rng, family, &name)
+            } else {
+                random_room(rng, &rooms, &name)
+            };
             self.rooms_made += 1;
             self.fly_in(Arc::new(World::from_map(room)));
         } else if !Arc::ptr_eq(&self.world, &self.home_world) {
@@ -383,5 +406,29 @@ mod tests {
         env.task.room_prob = 0.0;
         env.reset(&mut rng, &mut obs);
         assert!(Arc::ptr_eq(env.world(), &home), "back on the training map");
+    }
+
+    #[test]
+    fn family_rooms_come_from_every_layout_family_and_load_by_name() {
+        use rand::SeedableRng;
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/train.toml");
+        let home = Arc::new(World::load(std::path::Path::new(path)).expect("training map"));
+        let spec = ObservationSpec::DEFAULT;
+        let mut obs = vec![0.0; spec.observation_len()];
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let rooms = TaskConfig { room_prob: 1.0, room_family_prob: 1.0, ..TaskConfig::default() };
+        let mut env = NavEnv::new(home, rooms, spec, 1).expect("env");
+        let mut seen = std::collections::HashSet::new();
+        for _ in 0..40 {
+            env.reset(&mut rng, &mut obs);
+            let name = env.world().map().name.clone();
+            let family = Family::ALL.into_iter().find(|f| name.starts_with(f.name()));
+            seen.insert(family.unwrap_or_else(|| panic!("{name} is not a family room")));
+        }
+        assert_eq!(seen.len(), Family::ALL.len(), "every family drawn in 40 rooms: {seen:?}");
+        let hall = load_world(std::path::Path::new("hall:7")).expect("hall:7");
+        assert!(hall.map().name.starts_with("hall-"), "{}", hall.map().name);
+        let err = load_world(std::path::Path::new("hall:x")).err().expect("a bad seed");
+        assert!(err.contains("hall:SEED needs a number"), "{err}");
     }
 }

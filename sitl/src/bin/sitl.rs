@@ -7,6 +7,7 @@ use clap::{CommandFactory, Parser, Subcommand};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use sitl::map::Map;
+use sitl::map::families::{Family, family_room};
 use sitl::map::generate::{RoomConfig, random_room};
 use sitl::render::{Trajectory, read_trajectories, render_map};
 
@@ -26,6 +27,26 @@ struct Cli {
 enum Command {
     /// Draw a map seen from above into a PNG, optionally with flown trajectories.
     RenderMap(RenderMapArgs),
+    /// Write the validation suite: rooms of every layout family (`sitl::map::families`) as map
+    /// files `OUT/FAMILY-K.toml`, each checked against the design rules of maps/README.md.
+    GenSuite(GenSuiteArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct GenSuiteArgs {
+    /// The directory to write the map files to.
+    #[arg(long, default_value = "maps/validation")]
+    out: PathBuf,
+    /// Rooms per family; room K (from 1) of the family listed I-th (from 0) in
+    /// `sitl::map::families::Family::ALL` is drawn from seed SEED + 100 I + K − 1.
+    #[arg(long, default_value_t = 8)]
+    per_family: u64,
+    /// The first room's seed.
+    #[arg(long, default_value_t = 5000)]
+    seed: u64,
+    /// Only these families (default: all).
+    #[arg(long = "family", value_name = "NAME")]
+    families: Vec<Family>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -36,6 +57,9 @@ struct RenderMapArgs {
     /// Draw the random training room of this seed instead of a map file (`sitl::map::generate`).
     #[arg(long, conflicts_with = "map")]
     room: Option<u64>,
+    /// With --room: the room of this layout family instead (`sitl::map::families`).
+    #[arg(long, requires = "room", value_name = "NAME")]
+    family: Option<Family>,
     /// The PNG to write.
     #[arg(short, long)]
     out: PathBuf,
@@ -48,6 +72,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::RenderMap(args)) => render(&args),
+        Some(Command::GenSuite(args)) => gen_suite(&args),
         None => {
             if cli.run.map.is_none() {
                 let _ = Cli::command().print_help();
@@ -71,7 +96,10 @@ fn render(args: &RenderMapArgs) -> Result<(), String> {
     let map = match (&args.map, args.room) {
         (_, Some(seed)) => {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            random_room(&mut rng, &RoomConfig::default(), &seed.to_string())
+            match args.family {
+                Some(family) => family_room(&mut rng, family, &seed.to_string()),
+                None => random_room(&mut rng, &RoomConfig::default(), &seed.to_string()),
+            }
         }
         (Some(path), None) => Map::load(path).map_err(|e| e.to_string())?,
         (None, None) => return Err("a map file or --room SEED is needed".into()),
@@ -82,5 +110,58 @@ fn render(args: &RenderMapArgs) -> Result<(), String> {
     }
     render_map(&map, &trajectories, &args.out).map_err(|e| e.to_string())?;
     println!("{}", args.out.display());
+    Ok(())
+}
+
+fn gen_suite(args: &GenSuiteArgs) -> Result<(), String> {
+    if args.per_family > 100 {
+        return Err("--per-family is at most 100 (each family's seeds start 100 apart)".into());
+    }
+    let families =
+        if args.families.is_empty() { Family::ALL.to_vec() } else { args.families.clone() };
+    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    println!(
+        "{:<24} {:>11} {:>9} {:>7} {:>8} {:>7} {:>6}",
+        "file", "size m", "obstacles", "gap m", "spawn m", "viable", "open"
+    );
+    let mut broken = 0;
+    for family in families {
+        let index = Family::ALL.iter().position(|f| *f == family).unwrap_or(0) as u64;
+        for k in 1..=args.per_family {
+            let seed = args.seed + 100 * index + k - 1;
+            let map = family_room(&mut ChaCha8Rng::seed_from_u64(seed), family, &k.to_string());
+            let path = args.out.join(format!("{}.toml", map.name));
+            let header = format!(
+                "# Validation suite (maps/validation/README.md): layout family \"{family}\", room {k}.\n\
+                 # Written by `sitl gen-suite --out {} --per-family {} --seed {}` (family_room seed {seed}).\n\
+                 # Kept fixed on purpose and never trained on: do not regenerate or edit.\n",
+                args.out.display(),
+                args.per_family,
+                args.seed,
+            );
+            std::fs::write(&path, header + &map.to_toml())
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+            // What is checked is the file as read back.
+            let written = Map::load(&path).map_err(|e| e.to_string())?;
+            let report = sitl::map::rules::check(&written);
+            println!(
+                "{:<24} {:>11} {:>9} {:>7.2} {:>8.2} {:>6.1}% {:>5.1}%",
+                path.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned()),
+                format!("{:.1} × {:.1}", written.arena.size_x, written.arena.size_y),
+                written.obstacles.len(),
+                report.narrowest_m,
+                report.spawn_clearance_m,
+                100.0 * report.viability.share(),
+                100.0 * report.viability.open_share(),
+            );
+            for problem in report.problems() {
+                println!("    {problem}");
+                broken += 1;
+            }
+        }
+    }
+    if broken > 0 {
+        return Err(format!("{broken} problems with the design rules (above)"));
+    }
     Ok(())
 }

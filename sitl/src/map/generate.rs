@@ -9,11 +9,9 @@
 
 use rand::{Rng, RngExt};
 
-use super::model::{Arena, Map, Obstacle, ObstacleShape, Spawn};
-
-/// Least free distance between two obstacles, or an obstacle and a boundary wall, m: the vehicle
-/// (0.6 m across) passes with room to spare.
-pub const MIN_GAP_M: f32 = 1.2;
+pub use super::layout::MIN_GAP_M;
+use super::layout::{Fit, Room, random_point};
+use super::model::{Map, ObstacleShape};
 
 /// The ranges rooms are drawn from.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,53 +46,10 @@ impl Default for RoomConfig {
     }
 }
 
-/// A conservative outline of an obstacle seen from above: discs that cover it.
-fn cover(shape: &ObstacleShape) -> Vec<([f32; 2], f32)> {
-    match *shape {
-        ObstacleShape::Cylinder { center, radius, .. } => vec![(center, radius)],
-        ObstacleShape::Person { position, .. } => {
-            vec![(position, super::prism::PERSON_BODY_RADIUS)]
-        }
-        ObstacleShape::Pillar { center, size, .. } => {
-            vec![(center, 0.5 * size[0].hypot(size[1]))]
-        }
-        ObstacleShape::Wall { from, to, thickness, .. } => {
-            let length = (to[0] - from[0]).hypot(to[1] - from[1]);
-            let n = (length / thickness.max(0.1)).ceil() as usize + 1;
-            (0..n)
-                .map(|i| {
-                    let t = i as f32 / (n - 1).max(1) as f32;
-                    let p = [from[0] + t * (to[0] - from[0]), from[1] + t * (to[1] - from[1])];
-                    (p, 0.5 * thickness + 0.5 * length / (n - 1).max(1) as f32)
-                })
-                .collect()
-        }
-    }
-}
-
-/// Least gap between two covers, m (negative when they overlap).
-fn gap(a: &[([f32; 2], f32)], b: &[([f32; 2], f32)]) -> f32 {
-    let mut least = f32::INFINITY;
-    for (pa, ra) in a {
-        for (pb, rb) in b {
-            least = least.min((pa[0] - pb[0]).hypot(pa[1] - pb[1]) - ra - rb);
-        }
-    }
-    least
-}
-
-/// A point at least `margin` inside the arena of half-sizes `half`.
-fn random_point(rng: &mut impl Rng, half: [f32; 2], margin: f32) -> [f32; 2] {
-    [
-        rng.random_range(-half[0] + margin..half[0] - margin),
-        rng.random_range(-half[1] + margin..half[1] - margin),
-    ]
-}
-
 /// One obstacle shape of a kind drawn with `weights` (cylinder, person, pillar, wall) somewhere in
 /// the arena (not yet checked for room). The default weights sum to 100, the draw rooms were
 /// first made with.
-fn random_shape(
+pub(crate) fn random_shape(
     rng: &mut impl Rng,
     half: [f32; 2],
     ceiling: f32,
@@ -167,63 +122,22 @@ pub fn random_room(rng: &mut impl Rng, config: &RoomConfig, name: &str) -> Map {
     // Sizes to the decimetre, as a person would write them.
     let mut side = || (rng.random_range(config.size_m[0]..=config.size_m[1]) * 10.0).round() / 10.0;
     let size = [side(), side()];
-    let half = [size[0] / 2.0, size[1] / 2.0];
-    let ceiling = config.ceiling_m;
-    let mut map = Map {
-        name: format!("room-{name}"),
-        arena: Arena { size_x: size[0], size_y: size[1], ceiling },
-        spawn: Spawn { position: [0.0, 0.0], altitude: config.altitude_m, yaw: None },
-        obstacles: Vec::new(),
-    };
+    let (half, ceiling) = ([size[0] / 2.0, size[1] / 2.0], config.ceiling_m);
+    let name = format!("room-{name}");
+    let heights = [ceiling, config.altitude_m, config.spawn_clear_m];
+    let mut room = Room::new(name, size, heights, Fit::Covers);
     let target = (size[0] * size[1] * rng.random_range(config.density[0]..=config.density[1]))
         .round() as usize;
-    let spawn_disc = [([0.0f32, 0.0f32], config.spawn_clear_m)];
-    let mut covers: Vec<Vec<([f32; 2], f32)>> = Vec::new();
-    let add = |map: &mut Map, shapes: &[ObstacleShape], covers: &mut Vec<_>| -> bool {
-        let new: Vec<Vec<_>> = shapes.iter().map(cover).collect();
-        let clear_of_boundary = |c: &Vec<([f32; 2], f32)>| {
-            c.iter().all(|(p, r)| (half[0] - p[0].abs()).min(half[1] - p[1].abs()) - r >= MIN_GAP_M)
-        };
-        let fits = new.iter().all(|c| {
-            gap(c, &spawn_disc) >= 0.0
-                && clear_of_boundary(c)
-                && covers.iter().all(|o: &Vec<_>| gap(c, o) >= MIN_GAP_M)
-        });
-        if !fits {
-            return false;
-        }
-        let before = map.obstacles.len();
-        for shape in shapes {
-            let kind = match shape {
-                ObstacleShape::Cylinder { .. } => "cylinder",
-                ObstacleShape::Wall { .. } => "wall",
-                ObstacleShape::Pillar { .. } => "pillar",
-                ObstacleShape::Person { .. } => "person",
-            };
-            let name = format!("{kind}-{}", map.obstacles.len() + 1);
-            map.obstacles.push(Obstacle { name, shape: *shape, line: 0 });
-        }
-        if map.validate().is_err() {
-            map.obstacles.truncate(before);
-            return false;
-        }
-        covers.extend(new);
-        true
-    };
     if chance(rng, config.corridor_prob) {
         for _ in 0..20 {
-            if add(&mut map, &random_corridor(rng, half, ceiling), &mut covers) {
+            if room.add(&random_corridor(rng, half, ceiling)) {
                 break;
             }
         }
     }
-    let mut tries = 0;
-    while map.obstacles.len() < target && tries < 40 * target.max(1) {
-        tries += 1;
-        let shape = random_shape(rng, half, ceiling, config.kind_weights);
-        add(&mut map, &[shape], &mut covers);
-    }
-    map
+    let draw = |rng: &mut _| random_shape(rng, half, ceiling, config.kind_weights);
+    room.fill(rng, target, draw, |_| [MIN_GAP_M; 2]);
+    room.map
 }
 
 #[cfg(test)]
@@ -318,60 +232,17 @@ mod tests {
         for seed in 0..10 {
             let room =
                 random_room(&mut ChaCha8Rng::seed_from_u64(seed), &RoomConfig::default(), "t");
-            // Measured on the exact footprints: points on one outline, distance to the other.
-            for (i, a) in room.obstacles.iter().enumerate() {
-                for b in &room.obstacles[i + 1..] {
-                    let (pa, pb) = (a.shape.prisms(), b.shape.prisms());
-                    let exact = pa
-                        .iter()
-                        .flat_map(|p| outline(&p.footprint))
-                        .map(|q| {
-                            pb.iter()
-                                .map(|p| p.footprint.signed_distance(q))
-                                .fold(f32::INFINITY, f32::min)
-                        })
-                        .fold(f32::INFINITY, f32::min);
-                    assert!(
-                        exact >= MIN_GAP_M - 0.05,
-                        "room {seed}, {} and {}: {exact:.2} m",
-                        a.name,
-                        b.name
-                    );
-                }
-                // And from the boundary walls.
-                let (hx, hy) = (room.arena.size_x / 2.0, room.arena.size_y / 2.0);
-                for q in a.shape.prisms().iter().flat_map(|p| outline(&p.footprint)) {
-                    let to_wall = (hx - q[0].abs()).min(hy - q[1].abs());
-                    assert!(
-                        to_wall >= MIN_GAP_M - 0.05,
-                        "room {seed}, {}: {to_wall:.2} m from a wall",
-                        a.name
-                    );
-                }
+            // Measured on the exact footprints, between obstacles and from the boundary walls:
+            // none touch.
+            for g in super::super::rules::gaps(&room) {
+                assert!(
+                    g.gap >= MIN_GAP_M - 0.05,
+                    "room {seed}, {} and {}: {:.2} m",
+                    g.a,
+                    g.b,
+                    g.gap
+                );
             }
         }
-    }
-
-    /// Points on a footprint's outline.
-    fn outline(f: &super::super::prism::Footprint) -> Vec<[f32; 2]> {
-        use super::super::prism::Footprint;
-        (0..64)
-            .map(|k| {
-                let t = k as f32 / 64.0 * std::f32::consts::TAU;
-                match *f {
-                    Footprint::Circle { center, radius } => {
-                        [center[0] + radius * t.cos(), center[1] + radius * t.sin()]
-                    }
-                    Footprint::Rect { center, half, yaw } => {
-                        // Walk the rectangle's edge by its parametric angle.
-                        let (c, s) = (t.cos(), t.sin());
-                        let scale = 1.0 / (c.abs() / half[0]).max(s.abs() / half[1]);
-                        let (lx, ly) = (c * scale, s * scale);
-                        let (sy, cy) = yaw.sin_cos();
-                        [center[0] + cy * lx - sy * ly, center[1] + sy * lx + cy * ly]
-                    }
-                }
-            })
-            .collect()
     }
 }

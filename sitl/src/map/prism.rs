@@ -81,6 +81,70 @@ impl Footprint {
     }
 }
 
+impl Footprint {
+    /// The corners of a rectangle, counter-clockwise; a circle has none.
+    pub fn corners(&self) -> Vec<[f32; 2]> {
+        match *self {
+            Footprint::Circle { .. } => Vec::new(),
+            Footprint::Rect { center, half, yaw } => {
+                let (s, c) = yaw.sin_cos();
+                [[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]]
+                    .map(|[sx, sy]: [f32; 2]| {
+                        let (lx, ly) = (sx * half[0], sy * half[1]);
+                        [center[0] + c * lx - s * ly, center[1] + s * lx + c * ly]
+                    })
+                    .to_vec()
+            }
+        }
+    }
+
+    /// The free distance between two footprints, m: exact where they are apart, zero or negative
+    /// where they touch or overlap.
+    pub fn gap(&self, other: &Footprint) -> f32 {
+        match (*self, *other) {
+            (
+                Footprint::Circle { center: a, radius: ra },
+                Footprint::Circle { center: b, radius: rb },
+            ) => (a[0] - b[0]).hypot(a[1] - b[1]) - ra - rb,
+            (Footprint::Circle { center, radius }, rect @ Footprint::Rect { .. })
+            | (rect @ Footprint::Rect { .. }, Footprint::Circle { center, radius }) => {
+                rect.signed_distance(center) - radius
+            }
+            (Footprint::Rect { .. }, Footprint::Rect { .. }) => {
+                let (ca, cb) = (self.corners(), other.corners());
+                // Separating axes: the rectangles' edge directions.
+                let axes = [self, other].map(|f| match *f {
+                    Footprint::Rect { yaw, .. } => yaw,
+                    Footprint::Circle { .. } => 0.0,
+                });
+                let mut separation = f32::NEG_INFINITY;
+                for yaw in axes {
+                    let (s, c) = yaw.sin_cos();
+                    for axis in [[c, s], [-s, c]] {
+                        let span = |ps: &[[f32; 2]]| {
+                            ps.iter()
+                                .map(|p| p[0] * axis[0] + p[1] * axis[1])
+                                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+                                    (lo.min(v), hi.max(v))
+                                })
+                        };
+                        let ((a0, a1), (b0, b1)) = (span(&ca), span(&cb));
+                        separation = separation.max((b0 - a1).max(a0 - b1));
+                    }
+                }
+                if separation <= 0.0 {
+                    return separation;
+                }
+                // Apart: the nearest points include a corner of one of them.
+                let to = |f: &Footprint, ps: &[[f32; 2]]| {
+                    ps.iter().map(|&p| f.signed_distance(p)).fold(f32::INFINITY, f32::min)
+                };
+                to(other, &ca).min(to(self, &cb))
+            }
+        }
+    }
+}
+
 impl ObstacleShape {
     /// The prisms this obstacle is made of (one, or two for a person).
     pub fn prisms(&self) -> Vec<Prism> {
@@ -166,6 +230,29 @@ mod tests {
         assert!((r.signed_distance([1.0, 3.0]) - 2.0).abs() < 1e-5);
         let b = r.bounds();
         assert!((b[0] - 0.5).abs() < 1e-6 && (b[3] - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn gaps_between_footprints_are_exact_apart_and_not_positive_when_overlapping() {
+        let square = |center, yaw| Footprint::Rect { center, half: [0.5, 0.5], yaw };
+        let circle = |center, radius| Footprint::Circle { center, radius };
+        assert!((square([0.0, 0.0], 0.0).gap(&square([3.0, 0.0], 0.0)) - 2.0).abs() < 1e-6);
+        // A diamond's tip towards a square's face.
+        let diamond = square([3.0, 0.0], std::f32::consts::FRAC_PI_4);
+        let expected = 3.0 - 0.5 - 0.5 * 2f32.sqrt();
+        assert!((square([0.0, 0.0], 0.0).gap(&diamond) - expected).abs() < 1e-5);
+        assert!((diamond.gap(&square([0.0, 0.0], 0.0)) - expected).abs() < 1e-5);
+        // Corner to corner.
+        let d = square([0.0, 0.0], 0.0).gap(&square([2.0, 2.0], 0.0));
+        assert!((d - 2f32.sqrt()).abs() < 1e-5);
+        // A cross of two long bars overlaps though no corner is inside the other.
+        let bar = |yaw| Footprint::Rect { center: [0.0, 0.0], half: [3.0, 0.1], yaw };
+        assert!(bar(0.0).gap(&bar(std::f32::consts::FRAC_PI_2)) <= 0.0);
+        // Touching faces.
+        assert!(square([0.0, 0.0], 0.0).gap(&square([1.0, 0.3], 0.0)).abs() < 1e-6);
+        assert!((circle([0.0, 0.0], 0.5).gap(&circle([2.0, 0.0], 0.5)) - 1.0).abs() < 1e-6);
+        assert!((circle([0.0, 2.0], 0.5).gap(&square([0.0, 0.0], 0.0)) - 1.0).abs() < 1e-6);
+        assert!(circle([0.0, 0.6], 0.5).gap(&square([0.0, 0.0], 0.0)) < 0.0);
     }
 
     #[test]

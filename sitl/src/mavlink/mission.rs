@@ -2,13 +2,18 @@
 //! `MissionItemProtocol` runs it: item 0 is home; an upload is one transaction with one link,
 //! driven by the vehicle's MISSION_REQUEST_INT, re-requested when an item is late or out of order,
 //! and ended by MISSION_ACK. Only the MISSION type is stored; fence and rally read as empty.
+//!
+//! Items are kept as they came (a download returns them unchanged) and decoded once, when stored,
+//! into the autopilot's [`MissionCommand`]s ([`mission_command`]).
 
 use mavlink::dialects::ardupilotmega::{
-    MISSION_ACK_DATA, MISSION_COUNT_DATA, MISSION_REQUEST_INT_DATA, MavMessage, MavMissionResult,
-    MavMissionType,
+    MISSION_ACK_DATA, MISSION_COUNT_DATA, MISSION_REQUEST_INT_DATA, MavCmd, MavMessage,
+    MavMissionResult, MavMissionType,
 };
 
+use super::autopilot::MissionCommand;
 use super::geo::GeoOrigin;
+use super::mission_command::mission_command;
 use super::outbox::{Destination, LinkId, Origin, Outbox, Payload};
 use super::raw::MissionItem;
 
@@ -31,7 +36,10 @@ struct Upload {
 /// The stored mission and any upload in progress.
 #[derive(Debug, Clone)]
 pub struct Missions {
+    geo: GeoOrigin,
     items: Vec<MissionItem>,
+    /// `items` decoded, one for one.
+    commands: Vec<MissionCommand>,
     upload: Option<Upload>,
 }
 
@@ -40,7 +48,7 @@ pub fn home_item(geo: &GeoOrigin) -> MissionItem {
     let (lat, lon) = geo.origin_e7();
     MissionItem {
         seq: 0,
-        command: 16,
+        command: MavCmd::MAV_CMD_NAV_WAYPOINT as u16,
         frame: 0,
         params: [0.0; 4],
         x: lat,
@@ -82,12 +90,30 @@ fn request(out: &mut Outbox, to: Origin, seq: u16) {
 impl Missions {
     /// A mission holding only home.
     pub fn new(geo: &GeoOrigin) -> Self {
-        Self { items: vec![home_item(geo)], upload: None }
+        let mut missions =
+            Self { geo: *geo, items: Vec::new(), commands: Vec::new(), upload: None };
+        missions.store(vec![home_item(geo)]);
+        missions
     }
 
-    /// The items, home first.
+    fn store(&mut self, items: Vec<MissionItem>) {
+        self.commands = items.iter().map(|i| mission_command(i, &self.geo)).collect();
+        self.items = items;
+    }
+
+    fn clear(&mut self) {
+        self.items.truncate(1);
+        self.commands.truncate(1);
+    }
+
+    /// The items as stored, home first.
     pub fn items(&self) -> &[MissionItem] {
         &self.items
+    }
+
+    /// The items as the autopilot flies them, home first.
+    pub fn commands(&self) -> &[MissionCommand] {
+        &self.commands
     }
 
     /// Whether an upload is in progress.
@@ -120,7 +146,7 @@ impl Missions {
             return false;
         }
         if m.count == 0 {
-            self.items.truncate(1);
+            self.clear();
             self.upload = None;
             ack(out, from, MavMissionResult::MAV_MISSION_ACCEPTED, m.mission_type);
             return true;
@@ -145,7 +171,7 @@ impl Missions {
         item: &MissionItem,
         now_s: f64,
     ) -> bool {
-        if item.mission_type != 0 {
+        if item.mission_type != MavMissionType::MAV_MISSION_TYPE_MISSION as u8 {
             return false;
         }
         let Some(up) = self.upload.as_mut().filter(|u| u.from.link == from.link) else {
@@ -181,7 +207,7 @@ impl Missions {
         self.upload = None;
         // Home stays the vehicle's own: the uploaded item 0 is a placeholder, as in ArduPilot.
         items[0] = self.items[0];
-        self.items = items;
+        self.store(items);
         ack(
             out,
             from,
@@ -278,7 +304,7 @@ impl Missions {
             ack(out, from, MavMissionResult::MAV_MISSION_ACCEPTED, mission_type);
             return false;
         }
-        self.items.truncate(1);
+        self.clear();
         self.upload = None;
         ack(out, from, MavMissionResult::MAV_MISSION_ACCEPTED, mission_type);
         true
@@ -288,6 +314,7 @@ impl Missions {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mavlink::autopilot::NavItem;
 
     const GCS: Origin = Origin { link: 7, system_id: 255, component_id: 190 };
 
@@ -342,6 +369,7 @@ mod tests {
         assert_eq!(m.items().len(), 3);
         assert_eq!(m.items()[0], home_item(&geo));
         assert_eq!(m.items()[1].command, 22);
+        assert_eq!(m.commands()[1].item, NavItem::Takeoff { up_m: 1.5 });
 
         m.on_request_list(&mut out, GCS, MavMissionType::MAV_MISSION_TYPE_MISSION);
         m.on_request(&mut out, GCS, 2, MavMissionType::MAV_MISSION_TYPE_MISSION, false, 2);
@@ -364,7 +392,7 @@ mod tests {
         m.on_count(&mut out, GCS, &count(2), 0.0);
         out.drain();
         m.tick(&mut out, 0.5);
-        assert!(out.is_empty());
+        assert_eq!(out.drain().count(), 0);
         for i in 1..=MAX_RETRIES {
             m.tick(&mut out, i as f64 * 1.01);
             assert_eq!(requested(&mut out), vec![0]);
@@ -384,7 +412,7 @@ mod tests {
         m.on_count(&mut out, other, &count(2), 0.1);
         assert_eq!(acks(&mut out), vec![MavMissionResult::MAV_MISSION_DENIED]);
         assert!(m.on_clear(&mut out, GCS, MavMissionType::MAV_MISSION_TYPE_MISSION));
-        assert_eq!(m.items().len(), 1);
+        assert_eq!((m.items().len(), m.commands().len()), (1, 1));
         assert!(!m.uploading());
     }
 }

@@ -1,33 +1,52 @@
-//! The ArduCopter-compatible MAVLink front end of the `sitl` binary (see docs/sitl-mavlink.md).
+//! The ArduCopter-compatible MAVLink front end of the `sitl` binary (see docs/sitl-mavlink.md),
+//! in layers as ArduPilot separates GCS_MAVLink from the vehicle code: a thin loop, protocol
+//! handlers over narrow state, and an autopilot that never sees a MAVLink number.
 //!
 //! # Layout
-//! - [`options`]: the run mode's command-line options; [`server`]: the vehicle loop that ties the
-//!   simulator to the links (pacing, dispatch, depth frames out, logs).
-//! - [`links`]: TCP/UDP/serial links, one framing buffer each; [`framing`]: MAVLink 1/2 frame
-//!   boundaries and encoding; [`raw`]: hand codecs for messages that carry a `MAV_CMD`.
-//! - [`autopilot`]: the ArduCopter mode machine (plain structs in, a setpoint out);
-//!   [`guided`]: SET_POSITION_TARGET_LOCAL_NED's frames and type masks.
-//! - [`params`]: the parameter table; [`mission`]: mission store and protocol;
-//!   [`telemetry`]: streamed messages and rates; [`geo`]: home and lat/lon ↔ metres;
-//!   [`tlog`]: the telemetry log; [`outbox`]: replies on their way to links;
-//!   [`routing`]: frames passed between links, as ArduPilot routes them; [`faults`]: the
-//!   `SIM_DEPTH_*`/`SIM_LINK_*` fault injection.
+//! - The loop: [`server`] paces the vehicle, moves messages and schedules telemetry, over
+//!   [`vehicle`] (simulator + autopilot), [`link_table`] (per-link queues, sequences, streams,
+//!   routes), [`depth_out`] (depth frames to UDP) and [`logs`] (tlog and trajectory CSV);
+//!   [`options`]: the command line and [`RunConfig`].
+//! - The protocol: [`gcs`] dispatches each message to its handler (commands, parameters,
+//!   missions, guided targets, telemetry requests, MAVFTP), replies going to an [`outbox`];
+//!   [`mission`]: the mission store and its protocol, [`mission_command`]: its items decoded
+//!   for the autopilot; [`params`]: the parameter table;
+//!   [`streams`]: per-link rates; [`telemetry`]: messages built from a snapshot;
+//!   [`routing`]: ArduPilot's routing rules; [`faults`]: `SIM_DEPTH_*`/`SIM_LINK_*` injection.
+//! - The wire: [`links`] (TCP/UDP/serial sockets), [`framing`] (MAVLink 1/2 frames), [`raw`]
+//!   (the messages that carry a `MAV_CMD`, read raw), [`tlog`]; the boundary's mappings:
+//!   [`copter`] (modes, severities, landed state), [`mav_frame`] (`MAV_FRAME`), [`geo`]
+//!   (lat/lon ↔ metres).
+//! - [`autopilot`]: the ArduCopter mode machine, mission executor and RTL, on its own types.
 
 pub mod autopilot;
+pub mod copter;
+pub mod depth_out;
 pub mod faults;
 pub mod framing;
+pub mod gcs;
 pub mod geo;
-pub mod guided;
+pub mod link_table;
 pub mod links;
+pub mod logs;
+pub mod mav_frame;
 pub mod mission;
+pub mod mission_command;
 pub mod options;
 pub mod outbox;
 pub mod params;
 pub mod raw;
 pub mod routing;
 pub mod server;
+pub mod streams;
 pub mod telemetry;
 pub mod tlog;
+pub mod vehicle;
 
-pub use options::RunArgs;
-pub use server::{RunConfig, RunError, run};
+pub use options::{RunArgs, RunConfig};
+pub use server::{RunError, Server};
+
+/// Runs the SITL until SIGINT or SIGTERM: [`server::run`] with [`server::shutdown_signal`].
+pub fn run(config: RunConfig) -> Result<(), RunError> {
+    server::run(config, server::shutdown_signal())
+}

@@ -1,4 +1,5 @@
-//! The run mode's command-line options (flattened into the `sitl` binary's top level).
+//! The run mode's command-line options (flattened into the `sitl` binary's top level), and the
+//! [`RunConfig`] they become.
 
 use std::path::PathBuf;
 
@@ -8,7 +9,27 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::geo::GeoOrigin;
-use super::server::RunConfig;
+
+/// How the run mode was asked to run.
+#[derive(Debug, Clone)]
+pub struct RunConfig {
+    /// Map file.
+    pub map: PathBuf,
+    /// Simulated seconds per wall second.
+    pub speedup: f32,
+    /// Seed of the simulator's noise generator.
+    pub seed: u64,
+    /// How the start heading is chosen.
+    pub heading: HeadingRule,
+    /// MAVLink links to serve.
+    pub links: Vec<LinkAddress>,
+    /// Where depth frames go, `host:port` (UDP).
+    pub depth_out: String,
+    /// Home's geodetic position.
+    pub home: GeoOrigin,
+    /// Directory for the .tlog and trajectory CSV; `None` writes no logs.
+    pub log_dir: Option<PathBuf>,
+}
 
 /// The links ArduPilot SITL serves under sim_vehicle.py: the ground station's TCP port, the
 /// companion's, and UDP out to a ground station on 14550.

@@ -1,11 +1,22 @@
 //! What the protocol handlers ask to send, before it is framed for a link.
 //!
 //! Handlers are plain functions of state and message; they push [`Reply`]s here and the server
-//! frames each one for the links it is addressed to (with that link's sequence numbers).
+//! frames each one for the links it is addressed to (with that link's sequence numbers), as
+//! [`VEHICLE`].
 
-use mavlink::dialects::ardupilotmega::MavMessage;
+use mavlink::dialects::ardupilotmega::{MavMessage, MavResult};
 
-use super::raw::MissionItem;
+use super::framing::{Sender, encode_message};
+use super::raw::{MissionItem, encode_command_ack};
+
+/// The vehicle: system 1, component 1 (MAV_COMP_ID_AUTOPILOT1).
+pub const VEHICLE: Sender = Sender { system_id: 1, component_id: 1 };
+
+/// Whether target ids mean this vehicle: our own, or 0 (broadcast).
+pub fn addressed_to_us(system: u8, component: u8) -> bool {
+    (system == 0 || system == VEHICLE.system_id)
+        && (component == 0 || component == VEHICLE.component_id)
+}
 
 /// Identifies one link: a TCP client, a UDP peer, a serial port.
 pub type LinkId = u64;
@@ -30,8 +41,8 @@ pub enum Payload {
     CommandAck {
         /// Command id acknowledged.
         command: u16,
-        /// `MAV_RESULT`.
-        result: u8,
+        /// The result.
+        result: MavResult,
         /// Requester's system id.
         target_system: u8,
         /// Requester's component id.
@@ -46,6 +57,29 @@ pub enum Payload {
         /// Requester's system and component ids.
         target: (u8, u8),
     },
+}
+
+impl Payload {
+    /// Appends this payload as one MAVLink 2 frame from [`VEHICLE`] with `sequence` to `out`.
+    pub fn encode(&self, out: &mut Vec<u8>, sequence: u8) {
+        match self {
+            Payload::Message(m) => encode_message(out, VEHICLE, sequence, m),
+            Payload::CommandAck { command, result, target_system, target_component } => {
+                encode_command_ack(
+                    out,
+                    VEHICLE,
+                    sequence,
+                    *command,
+                    *result,
+                    *target_system,
+                    *target_component,
+                )
+            }
+            Payload::MissionItem { item, float, target } => {
+                item.encode(out, VEHICLE, sequence, *float, *target)
+            }
+        }
+    }
 }
 
 /// One message to send.
@@ -77,11 +111,6 @@ impl Outbox {
     /// Takes everything queued.
     pub fn drain(&mut self) -> std::vec::Drain<'_, Reply> {
         self.replies.drain(..)
-    }
-
-    /// Whether nothing is queued.
-    pub fn is_empty(&self) -> bool {
-        self.replies.is_empty()
     }
 }
 

@@ -6,32 +6,34 @@
 //! INT16 parameter of 3000 is sent as 3000.0). A PARAM_SET is rounded for integer parameters and
 //! clamped to the parameter's range; the PARAM_VALUE sent back carries what was stored.
 
+use mavlink::dialects::ardupilotmega::MavParamType;
+
 use crate::sensors::NoiseConfig;
 use crate::vehicle::ControllerGains;
 
 use super::autopilot::Settings;
 
-/// `MAV_PARAM_TYPE` of a parameter.
+/// How a parameter is stored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ParamType {
-    /// MAV_PARAM_TYPE_INT8 (2).
+    /// 8-bit integer.
     Int8,
-    /// MAV_PARAM_TYPE_INT16 (4).
+    /// 16-bit integer.
     Int16,
-    /// MAV_PARAM_TYPE_INT32 (6).
+    /// 32-bit integer.
     Int32,
-    /// MAV_PARAM_TYPE_REAL32 (9).
+    /// 32-bit float.
     Real32,
 }
 
 impl ParamType {
-    /// The `MAV_PARAM_TYPE` number.
-    pub fn mav_type(self) -> u8 {
+    /// Its `MAV_PARAM_TYPE` (PARAM_VALUE's `param_type`).
+    pub fn mav_type(self) -> MavParamType {
         match self {
-            ParamType::Int8 => 2,
-            ParamType::Int16 => 4,
-            ParamType::Int32 => 6,
-            ParamType::Real32 => 9,
+            ParamType::Int8 => MavParamType::MAV_PARAM_TYPE_INT8,
+            ParamType::Int16 => MavParamType::MAV_PARAM_TYPE_INT16,
+            ParamType::Int32 => MavParamType::MAV_PARAM_TYPE_INT32,
+            ParamType::Real32 => MavParamType::MAV_PARAM_TYPE_REAL32,
         }
     }
 }

@@ -5,18 +5,38 @@
 //! same way. These messages are read and written here straight from the wire layout (MAVLink orders
 //! base fields by size, extensions last), and the command stays a plain `u16`.
 
-use super::framing::{RawFrame, Sender, encode_v2, extra_crc};
+// MISSION_ITEM is deprecated in MAVLink, but ArduPilot and ground stations still use it.
+#![allow(deprecated)]
 
-/// COMMAND_INT message id.
-pub const COMMAND_INT: u32 = 75;
-/// COMMAND_LONG message id.
-pub const COMMAND_LONG: u32 = 76;
-/// COMMAND_ACK message id.
-pub const COMMAND_ACK: u32 = 77;
-/// MISSION_ITEM (float coordinates) message id.
-pub const MISSION_ITEM: u32 = 39;
-/// MISSION_ITEM_INT message id.
-pub const MISSION_ITEM_INT: u32 = 73;
+use mavlink::MessageData;
+use mavlink::dialects::ardupilotmega::{
+    COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA, MISSION_ITEM_DATA,
+    MISSION_ITEM_INT_DATA, MavResult,
+};
+
+use super::framing::{RawFrame, Sender, encode_v2};
+use super::mav_frame;
+
+/// Whether a message is read here rather than by the generated decoder (it carries a `MAV_CMD`).
+pub fn is_raw(message_id: u32) -> bool {
+    matches!(
+        message_id,
+        COMMAND_LONG_DATA::ID
+            | COMMAND_INT_DATA::ID
+            | MISSION_ITEM_DATA::ID
+            | MISSION_ITEM_INT_DATA::ID
+    )
+}
+
+/// The target system and component of a message read raw (`None` for any other).
+pub fn target(frame: &RawFrame) -> Option<(u8, u8)> {
+    match frame.message_id {
+        COMMAND_LONG_DATA::ID | COMMAND_INT_DATA::ID => {
+            CommandRequest::from_frame(frame).map(|c| (c.target_system, c.target_component))
+        }
+        _ => MissionItem::from_frame(frame).map(|i| (i.target_system, i.target_component)),
+    }
+}
 
 fn f32_at(p: &[u8; 255], at: usize) -> f32 {
     f32::from_le_bytes(p[at..at + 4].try_into().expect("4 bytes"))
@@ -47,10 +67,6 @@ pub struct CommandRequest {
     pub target_system: u8,
     /// Addressed component (0 = broadcast).
     pub target_component: u8,
-    /// COMMAND_INT's coordinate frame (`MAV_FRAME`); `None` for COMMAND_LONG.
-    pub frame: Option<u8>,
-    /// COMMAND_LONG's confirmation counter (0 on first send).
-    pub confirmation: u8,
 }
 
 impl CommandRequest {
@@ -58,7 +74,7 @@ impl CommandRequest {
     pub fn from_frame(frame: &RawFrame) -> Option<Self> {
         let p = frame.padded_payload();
         match frame.message_id {
-            COMMAND_LONG => Some(Self {
+            COMMAND_LONG_DATA::ID => Some(Self {
                 params: [f32_at(p, 0), f32_at(p, 4), f32_at(p, 8), f32_at(p, 12)],
                 x: f32_at(p, 16) as f64,
                 y: f32_at(p, 20) as f64,
@@ -66,10 +82,8 @@ impl CommandRequest {
                 command: u16_at(p, 28),
                 target_system: p[30],
                 target_component: p[31],
-                confirmation: p[32],
-                frame: None,
             }),
-            COMMAND_INT => Some(Self {
+            COMMAND_INT_DATA::ID => Some(Self {
                 params: [f32_at(p, 0), f32_at(p, 4), f32_at(p, 8), f32_at(p, 12)],
                 x: i32_at(p, 16) as f64,
                 y: i32_at(p, 20) as f64,
@@ -77,8 +91,6 @@ impl CommandRequest {
                 command: u16_at(p, 28),
                 target_system: p[30],
                 target_component: p[31],
-                frame: Some(p[32]),
-                confirmation: 0,
             }),
             _ => None,
         }
@@ -102,24 +114,17 @@ pub fn encode_command_ack(
     sender: Sender,
     sequence: u8,
     command: u16,
-    result: u8,
+    result: MavResult,
     target_system: u8,
     target_component: u8,
 ) {
     let mut p = [0u8; 10];
     p[0..2].copy_from_slice(&command.to_le_bytes());
-    p[2] = result;
+    p[2] = result as u8;
     // progress (3) and result_param2 (4..8) stay 0.
     p[8] = target_system;
     p[9] = target_component;
-    encode_v2(
-        out,
-        sender,
-        sequence,
-        COMMAND_ACK,
-        &p,
-        extra_crc(COMMAND_ACK).expect("COMMAND_ACK is in the dialect"),
-    );
+    encode_v2(out, sender, sequence, COMMAND_ACK_DATA::ID, &p, COMMAND_ACK_DATA::EXTRA_CRC);
 }
 
 /// One mission item as stored: MISSION_ITEM_INT's fields, command as a plain id.
@@ -151,21 +156,15 @@ pub struct MissionItem {
     pub target_component: u8,
 }
 
-/// True for the global frames, whose x and y are latitude and longitude.
-pub fn is_global_frame(frame: u8) -> bool {
-    // GLOBAL, GLOBAL_RELATIVE_ALT, GLOBAL_INT, GLOBAL_RELATIVE_ALT_INT, GLOBAL_TERRAIN_ALT(_INT).
-    matches!(frame, 0 | 3 | 5 | 6 | 10 | 11)
-}
-
 impl MissionItem {
     /// Reads a MISSION_ITEM_INT or MISSION_ITEM (float x/y converted to the integer form).
     pub fn from_frame(frame: &RawFrame) -> Option<Self> {
         let p = frame.padded_payload();
         let (x, y) = match frame.message_id {
-            MISSION_ITEM_INT => (i32_at(p, 16), i32_at(p, 20)),
-            MISSION_ITEM => {
+            MISSION_ITEM_INT_DATA::ID => (i32_at(p, 16), i32_at(p, 20)),
+            MISSION_ITEM_DATA::ID => {
                 let (fx, fy) = (f32_at(p, 16) as f64, f32_at(p, 20) as f64);
-                let scale = if is_global_frame(p[34]) { 1e7 } else { 1e4 };
+                let scale = if mav_frame::is_global(p[34]) { 1e7 } else { 1e4 };
                 ((fx * scale).round() as i32, (fy * scale).round() as i32)
             }
             _ => return None,
@@ -201,7 +200,7 @@ impl MissionItem {
             p[4 * i..4 * i + 4].copy_from_slice(&v.to_le_bytes());
         }
         if float {
-            let scale = if is_global_frame(self.frame) { 1e-7 } else { 1e-4 };
+            let scale = if mav_frame::is_global(self.frame) { 1e-7 } else { 1e-4 };
             p[16..20].copy_from_slice(&((self.x as f64 * scale) as f32).to_le_bytes());
             p[20..24].copy_from_slice(&((self.y as f64 * scale) as f32).to_le_bytes());
         } else {
@@ -217,28 +216,20 @@ impl MissionItem {
         p[35] = self.current;
         p[36] = self.autocontinue;
         p[37] = self.mission_type;
-        let id = if float { MISSION_ITEM } else { MISSION_ITEM_INT };
-        encode_v2(
-            out,
-            sender,
-            sequence,
-            id,
-            &p,
-            extra_crc(id).expect("mission items are in the dialect"),
-        );
+        let (id, extra_crc) = if float {
+            (MISSION_ITEM_DATA::ID, MISSION_ITEM_DATA::EXTRA_CRC)
+        } else {
+            (MISSION_ITEM_INT_DATA::ID, MISSION_ITEM_INT_DATA::EXTRA_CRC)
+        };
+        encode_v2(out, sender, sequence, id, &p, extra_crc);
     }
 }
 
 #[cfg(test)]
-// GCSs still send the `_INT` frame ids (6) that MAVLink deprecated in 2024.
-#[allow(deprecated)]
 mod tests {
     use super::*;
     use crate::mavlink::framing::{FrameReader, encode_message};
-    use mavlink::dialects::ardupilotmega::{
-        COMMAND_INT_DATA, COMMAND_LONG_DATA, MISSION_ITEM_INT_DATA, MavCmd, MavFrame, MavMessage,
-        MavMissionType, MavResult,
-    };
+    use mavlink::dialects::ardupilotmega::{MavCmd, MavFrame, MavMessage, MavMissionType};
 
     const GCS: Sender = Sender { system_id: 255, component_id: 190 };
 
@@ -269,7 +260,7 @@ mod tests {
         assert_eq!(c.command, 400);
         assert_eq!(c.params, [1.0, 21196.0, 3.0, 4.0]);
         assert_eq!((c.param(5), c.param(6), c.param(7)), (5.0, 6.0, 7.5));
-        assert_eq!((c.target_system, c.target_component, c.confirmation, c.frame), (1, 1, 2, None));
+        assert_eq!((c.target_system, c.target_component), (1, 1));
     }
 
     #[test]
@@ -294,14 +285,14 @@ mod tests {
         let c = CommandRequest::from_frame(&one_frame(&out)).unwrap();
         assert_eq!(c.command, 192);
         assert_eq!((c.x, c.y, c.z), (-353_632_610.0, 1_491_652_300.0, 12.0));
-        assert_eq!(c.frame, Some(6));
         assert_eq!(c.target_component, 0);
     }
 
     #[test]
     fn ack_decodes_with_the_crate_including_extensions() {
         let mut out = Vec::new();
-        encode_command_ack(&mut out, Sender { system_id: 1, component_id: 1 }, 9, 400, 4, 255, 190);
+        let vehicle = Sender { system_id: 1, component_id: 1 };
+        encode_command_ack(&mut out, vehicle, 9, 400, MavResult::MAV_RESULT_FAILED, 255, 190);
         match one_frame(&out).decode() {
             Some(MavMessage::COMMAND_ACK(a)) => {
                 assert_eq!(a.command, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM);
@@ -314,15 +305,15 @@ mod tests {
         let mut out = Vec::new();
         encode_command_ack(
             &mut out,
-            Sender { system_id: 1, component_id: 1 },
+            vehicle,
             0,
             31_337,
-            3,
+            MavResult::MAV_RESULT_UNSUPPORTED,
             255,
             190,
         );
         let f = one_frame(&out);
-        assert_eq!(f.message_id, COMMAND_ACK);
+        assert_eq!(f.message_id, COMMAND_ACK_DATA::ID);
         assert_eq!(u16::from_le_bytes([f.payload()[0], f.payload()[1]]), 31_337);
     }
 

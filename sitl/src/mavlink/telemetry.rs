@@ -1,184 +1,46 @@
-//! Telemetry: the vehicle's state as MAVLink messages, and per-link stream rates.
-//!
-//! Unlike ArduCopter, whose streams are silent until a ground station asks (SRn_* = 0 on SITL's
-//! extra ports), every link gets [`DEFAULT_RATES`] from the start, so a bare pymavlink script sees
-//! ATTITUDE and positions without asking. REQUEST_DATA_STREAM sets ArduPilot's stream groups;
-//! SET_MESSAGE_INTERVAL sets one message; both per link. Rates are in simulated time.
-
-// REQUEST_DATA_STREAM is deprecated in MAVLink but ArduPilot and MAVProxy still use it.
-#![allow(deprecated)]
+//! Telemetry: the vehicle's state, gathered once per step into a [`Snapshot`], as MAVLink
+//! messages. [`build`] is the one place a streamed or requested message id becomes a message;
+//! which ids a link gets, and when, is [`streams`](super::streams)'.
 
 use std::f32::consts::TAU;
 
+use mavlink::MessageData;
 use mavlink::dialects::ardupilotmega::{
     ATTITUDE_DATA, AUTOPILOT_VERSION_DATA, DISTANCE_SENSOR_DATA, EXTENDED_SYS_STATE_DATA,
     GLOBAL_POSITION_INT_DATA, GPS_RAW_INT_DATA, GpsFixType, HEARTBEAT_DATA, HOME_POSITION_DATA,
-    LOCAL_POSITION_NED_DATA, MISSION_CURRENT_DATA, MavAutopilot, MavDataStream, MavDistanceSensor,
-    MavLandedState, MavMessage, MavModeFlag, MavProtocolCapability, MavSensorOrientation, MavState,
-    MavSysStatusSensor, MavSysStatusSensorExtended, MavType, MavVtolState, MissionState,
-    SYS_STATUS_DATA, SYSTEM_TIME_DATA, VFR_HUD_DATA,
+    LOCAL_POSITION_NED_DATA, MISSION_CURRENT_DATA, MavAutopilot, MavDistanceSensor, MavMessage,
+    MavModeFlag, MavProtocolCapability, MavSensorOrientation, MavState, MavSysStatusSensor,
+    MavSysStatusSensorExtended, MavType, MavVtolState, MissionState, SYS_STATUS_DATA,
+    SYSTEM_TIME_DATA, VFR_HUD_DATA,
 };
 
 use depthnav_contract::frames::{enu_to_ned, enu_yaw_to_ned};
 
-use super::autopilot::{LandedState, Mode};
+use super::autopilot::{Autopilot, LandedState, Mode};
+use super::copter;
 use super::geo::GeoOrigin;
 
-/// HEARTBEAT.
-pub const HEARTBEAT: u32 = 0;
-/// SYS_STATUS.
-pub const SYS_STATUS: u32 = 1;
-/// SYSTEM_TIME.
-pub const SYSTEM_TIME: u32 = 2;
-/// GPS_RAW_INT.
-pub const GPS_RAW_INT: u32 = 24;
-/// ATTITUDE.
-pub const ATTITUDE: u32 = 30;
-/// LOCAL_POSITION_NED.
-pub const LOCAL_POSITION_NED: u32 = 32;
-/// GLOBAL_POSITION_INT.
-pub const GLOBAL_POSITION_INT: u32 = 33;
-/// MISSION_CURRENT.
-pub const MISSION_CURRENT: u32 = 42;
-/// VFR_HUD.
-pub const VFR_HUD: u32 = 74;
-/// DISTANCE_SENSOR.
-pub const DISTANCE_SENSOR: u32 = 132;
-/// AUTOPILOT_VERSION.
-pub const AUTOPILOT_VERSION: u32 = 148;
-/// EXTENDED_SYS_STATE.
-pub const EXTENDED_SYS_STATE: u32 = 245;
-/// HOME_POSITION.
-pub const HOME_POSITION: u32 = 242;
-
-/// Messages that can be streamed, each with its unrequested rate, Hz (0 = off until asked).
-pub const DEFAULT_RATES: [(u32, f32); 12] = [
-    (HEARTBEAT, 1.0),
-    (SYS_STATUS, 2.0),
-    (ATTITUDE, 4.0),
-    (LOCAL_POSITION_NED, 4.0),
-    (GLOBAL_POSITION_INT, 4.0),
-    (VFR_HUD, 4.0),
-    (GPS_RAW_INT, 0.0),
-    (SYSTEM_TIME, 0.0),
-    (MISSION_CURRENT, 0.0),
-    (DISTANCE_SENSOR, 0.0),
-    (EXTENDED_SYS_STATE, 0.0),
-    (HOME_POSITION, 0.0),
-];
-
-/// ArduCopter's stream groups (`MAV_DATA_STREAM`), limited to the messages above.
-fn stream_group(stream: MavDataStream) -> &'static [u32] {
-    match stream {
-        MavDataStream::MAV_DATA_STREAM_EXTENDED_STATUS => {
-            &[SYS_STATUS, GPS_RAW_INT, MISSION_CURRENT, EXTENDED_SYS_STATE]
-        }
-        MavDataStream::MAV_DATA_STREAM_POSITION => &[GLOBAL_POSITION_INT, LOCAL_POSITION_NED],
-        MavDataStream::MAV_DATA_STREAM_EXTRA1 => &[ATTITUDE],
-        MavDataStream::MAV_DATA_STREAM_EXTRA2 => &[VFR_HUD],
-        MavDataStream::MAV_DATA_STREAM_EXTRA3 => &[SYSTEM_TIME, DISTANCE_SENSOR],
-        MavDataStream::MAV_DATA_STREAM_ALL => &[
-            SYS_STATUS,
-            GPS_RAW_INT,
-            MISSION_CURRENT,
-            EXTENDED_SYS_STATE,
-            GLOBAL_POSITION_INT,
-            LOCAL_POSITION_NED,
-            ATTITUDE,
-            VFR_HUD,
-            SYSTEM_TIME,
-            DISTANCE_SENSOR,
-        ],
-        _ => &[],
-    }
+/// What MISSION_CURRENT reports.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MissionStatus {
+    /// Mission item AUTO flies next.
+    pub seq: u16,
+    /// Mission items, home included.
+    pub count: u16,
+    /// AUTO is flying the mission.
+    pub running: bool,
+    /// The vehicle is in AUTO.
+    pub auto: bool,
 }
 
-/// One link's stream schedule.
-#[derive(Debug, Clone)]
-pub struct Streams {
-    /// Interval per [`DEFAULT_RATES`] entry, s of simulated time; `None` = off.
-    interval_s: [Option<f64>; DEFAULT_RATES.len()],
-    next_s: [f64; DEFAULT_RATES.len()],
-}
-
-fn rate_to_interval(hz: f32) -> Option<f64> {
-    (hz > 0.0 && hz.is_finite()).then(|| 1.0 / hz as f64)
-}
-
-impl Default for Streams {
-    fn default() -> Self {
+impl MissionStatus {
+    /// The status of `autopilot` flying a mission of `count` items (home included).
+    pub fn of(autopilot: &Autopilot, count: usize) -> Self {
         Self {
-            interval_s: DEFAULT_RATES.map(|(_, hz)| rate_to_interval(hz)),
-            next_s: [0.0; DEFAULT_RATES.len()],
-        }
-    }
-}
-
-impl Streams {
-    fn slot(message_id: u32) -> Option<usize> {
-        DEFAULT_RATES.iter().position(|(id, _)| *id == message_id)
-    }
-
-    /// Whether `message_id` can be streamed.
-    pub fn streamable(message_id: u32) -> bool {
-        Self::slot(message_id).is_some()
-    }
-
-    /// SET_MESSAGE_INTERVAL: `interval_us` > 0 sets it, 0 restores the default, −1 stops it.
-    /// Returns `false` for a message that cannot be streamed or a bad interval.
-    pub fn set_interval(&mut self, message_id: u32, interval_us: f32, now_s: f64) -> bool {
-        let Some(i) = Self::slot(message_id) else { return false };
-        self.interval_s[i] = if interval_us == -1.0 {
-            None
-        } else if interval_us == 0.0 {
-            rate_to_interval(DEFAULT_RATES[i].1)
-        } else if interval_us.is_finite() && interval_us > 0.0 {
-            Some(interval_us as f64 * 1e-6)
-        } else {
-            return false;
-        };
-        self.next_s[i] = now_s;
-        true
-    }
-
-    /// The interval of `message_id`, µs: −1 when off, 0 when it cannot be streamed (as
-    /// MESSAGE_INTERVAL reports it).
-    pub fn interval_us(&self, message_id: u32) -> i32 {
-        match Self::slot(message_id) {
-            None => 0,
-            Some(i) => self.interval_s[i].map_or(-1, |s| (s * 1e6).round() as i32),
-        }
-    }
-
-    /// REQUEST_DATA_STREAM: sets every message of the group to `rate_hz` (or off when `start` is
-    /// false or the rate is 0).
-    pub fn request_data_stream(
-        &mut self,
-        stream: MavDataStream,
-        rate_hz: u16,
-        start: bool,
-        now_s: f64,
-    ) {
-        for id in stream_group(stream) {
-            if let Some(i) = Self::slot(*id) {
-                self.interval_s[i] = if start { rate_to_interval(rate_hz as f32) } else { None };
-                self.next_s[i] = now_s;
-            }
-        }
-    }
-
-    /// Calls `send` with each message id due at `now_s`, and schedules its next time.
-    pub fn due(&mut self, now_s: f64, mut send: impl FnMut(u32)) {
-        for (i, (id, _)) in DEFAULT_RATES.iter().enumerate() {
-            let Some(interval) = self.interval_s[i] else { continue };
-            if now_s + 1e-9 >= self.next_s[i] {
-                send(*id);
-                // Keep the phase; after a stall (or a rate change) restart from now, never burst.
-                self.next_s[i] = (self.next_s[i] + interval).max(now_s);
-                if self.next_s[i] <= now_s {
-                    self.next_s[i] = now_s + interval;
-                }
-            }
+            seq: autopilot.mission_seq(),
+            count: count as u16,
+            running: autopilot.mission_running(),
+            auto: autopilot.mode() == Mode::Auto,
         }
     }
 }
@@ -222,12 +84,8 @@ pub struct Snapshot {
     pub depth_healthy: bool,
     /// Pre-arm checks pass.
     pub prearm_ok: bool,
-    /// Mission item AUTO flies next.
-    pub mission_seq: u16,
-    /// Mission items, home included.
-    pub mission_count: u16,
-    /// AUTO is flying the mission.
-    pub mission_running: bool,
+    /// The mission.
+    pub mission: MissionStatus,
 }
 
 impl Snapshot {
@@ -261,13 +119,13 @@ impl Snapshot {
 /// lidar sends no DISTANCE_SENSOR).
 pub fn build(message_id: u32, s: &Snapshot) -> Option<MavMessage> {
     Some(match message_id {
-        HEARTBEAT => heartbeat(s),
-        SYS_STATUS => sys_status(s),
-        SYSTEM_TIME => MavMessage::SYSTEM_TIME(SYSTEM_TIME_DATA {
+        HEARTBEAT_DATA::ID => heartbeat(s),
+        SYS_STATUS_DATA::ID => sys_status(s),
+        SYSTEM_TIME_DATA::ID => MavMessage::SYSTEM_TIME(SYSTEM_TIME_DATA {
             time_unix_usec: s.boot_unix_us + (s.time_s * 1e6) as u64,
             time_boot_ms: s.time_boot_ms(),
         }),
-        GPS_RAW_INT => {
+        GPS_RAW_INT_DATA::ID => {
             let (lat, lon, alt, _) = s.global();
             let v = enu_to_ned(s.velocity);
             let ground = (v[0] * v[0] + v[1] * v[1]).sqrt();
@@ -291,7 +149,7 @@ pub fn build(message_id: u32, s: &Snapshot) -> Option<MavMessage> {
                 yaw: 0,
             })
         }
-        ATTITUDE => MavMessage::ATTITUDE(ATTITUDE_DATA {
+        ATTITUDE_DATA::ID => MavMessage::ATTITUDE(ATTITUDE_DATA {
             time_boot_ms: s.time_boot_ms(),
             roll: s.attitude_ned[0],
             pitch: s.attitude_ned[1],
@@ -300,7 +158,7 @@ pub fn build(message_id: u32, s: &Snapshot) -> Option<MavMessage> {
             pitchspeed: s.rates_frd[1],
             yawspeed: s.rates_frd[2],
         }),
-        LOCAL_POSITION_NED => {
+        LOCAL_POSITION_NED_DATA::ID => {
             let p = s.local_ned();
             let v = enu_to_ned(s.velocity);
             MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
@@ -313,7 +171,7 @@ pub fn build(message_id: u32, s: &Snapshot) -> Option<MavMessage> {
                 vz: v[2],
             })
         }
-        GLOBAL_POSITION_INT => {
+        GLOBAL_POSITION_INT_DATA::ID => {
             let (lat, lon, alt, relative_alt) = s.global();
             let v = enu_to_ned(s.velocity);
             let cms = |x: f32| (x * 100.0).round().clamp(i16::MIN as f32, i16::MAX as f32) as i16;
@@ -329,8 +187,8 @@ pub fn build(message_id: u32, s: &Snapshot) -> Option<MavMessage> {
                 hdg: s.heading_cdeg(),
             })
         }
-        MISSION_CURRENT => mission_current(s),
-        VFR_HUD => {
+        MISSION_CURRENT_DATA::ID => mission_current(&s.mission),
+        VFR_HUD_DATA::ID => {
             let ground = (s.velocity[0].powi(2) + s.velocity[1].powi(2)).sqrt();
             MavMessage::VFR_HUD(VFR_HUD_DATA {
                 airspeed: ground,
@@ -341,7 +199,7 @@ pub fn build(message_id: u32, s: &Snapshot) -> Option<MavMessage> {
                 throttle: s.throttle_pct,
             })
         }
-        DISTANCE_SENSOR => {
+        DISTANCE_SENSOR_DATA::ID => {
             let d = s.lidar_min_m?;
             let cm = |m: f32| (m * 100.0).round().clamp(0.0, u16::MAX as f32) as u16;
             MavMessage::DISTANCE_SENSOR(DISTANCE_SENSOR_DATA {
@@ -360,17 +218,12 @@ pub fn build(message_id: u32, s: &Snapshot) -> Option<MavMessage> {
                 signal_quality: 0,
             })
         }
-        EXTENDED_SYS_STATE => MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
+        EXTENDED_SYS_STATE_DATA::ID => MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
             vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
-            landed_state: match s.landed_state {
-                LandedState::OnGround => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
-                LandedState::Takeoff => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
-                LandedState::InAir => MavLandedState::MAV_LANDED_STATE_IN_AIR,
-                LandedState::Landing => MavLandedState::MAV_LANDED_STATE_LANDING,
-            },
+            landed_state: copter::landed_state(s.landed_state),
         }),
-        HOME_POSITION => home_position(s),
-        AUTOPILOT_VERSION => autopilot_version(),
+        HOME_POSITION_DATA::ID => home_position(s),
+        AUTOPILOT_VERSION_DATA::ID => autopilot_version(),
         _ => return None,
     })
 }
@@ -380,7 +233,7 @@ pub fn heartbeat(s: &Snapshot) -> MavMessage {
     let mut base = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         | MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
         | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED;
-    if s.mode.guided_flag() {
+    if copter::guided_enabled(s.mode) {
         base |= MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED;
     }
     if s.armed {
@@ -395,7 +248,7 @@ pub fn heartbeat(s: &Snapshot) -> MavMessage {
         MavState::MAV_STATE_ACTIVE
     };
     MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-        custom_mode: s.mode.number(),
+        custom_mode: copter::custom_mode(s.mode),
         mavtype: MavType::MAV_TYPE_QUADROTOR,
         autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
         base_mode: base,
@@ -456,21 +309,21 @@ fn sys_status(s: &Snapshot) -> MavMessage {
 }
 
 /// MISSION_CURRENT, with its MAVLink 2 extensions.
-pub fn mission_current(s: &Snapshot) -> MavMessage {
-    let state = if s.mission_count <= 1 {
+pub fn mission_current(m: &MissionStatus) -> MavMessage {
+    let state = if m.count <= 1 {
         MissionState::MISSION_STATE_NO_MISSION
-    } else if s.mission_running {
+    } else if m.running {
         MissionState::MISSION_STATE_ACTIVE
-    } else if s.mode == Mode::Auto {
+    } else if m.auto {
         MissionState::MISSION_STATE_PAUSED
     } else {
         MissionState::MISSION_STATE_NOT_STARTED
     };
     MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
-        seq: s.mission_seq,
-        total: s.mission_count.saturating_sub(1),
+        seq: m.seq,
+        total: m.count.saturating_sub(1),
         mission_state: state,
-        mission_mode: u8::from(s.mode == Mode::Auto),
+        mission_mode: u8::from(m.auto),
         mission_id: 0,
         fence_id: 0,
         rally_points_id: 0,
@@ -561,9 +414,7 @@ mod tests {
             lidar_range_m: [0.05, 12.0],
             depth_healthy: true,
             prearm_ok: true,
-            mission_seq: 1,
-            mission_count: 1,
-            mission_running: false,
+            mission: MissionStatus { seq: 1, count: 1, running: false, auto: false },
         }
     }
 
@@ -589,12 +440,15 @@ mod tests {
 
     #[test]
     fn positions_are_ned_relative_to_home() {
-        let Some(MavMessage::LOCAL_POSITION_NED(p)) = build(LOCAL_POSITION_NED, &snapshot()) else {
+        let Some(MavMessage::LOCAL_POSITION_NED(p)) =
+            build(LOCAL_POSITION_NED_DATA::ID, &snapshot())
+        else {
             panic!()
         };
         assert_eq!((p.x, p.y), (2.0, 1.0));
         assert!((p.z + 1.5).abs() < 1e-6 && (p.vz + 0.1).abs() < 1e-6);
-        let Some(MavMessage::GLOBAL_POSITION_INT(g)) = build(GLOBAL_POSITION_INT, &snapshot())
+        let Some(MavMessage::GLOBAL_POSITION_INT(g)) =
+            build(GLOBAL_POSITION_INT_DATA::ID, &snapshot())
         else {
             panic!()
         };
@@ -602,29 +456,6 @@ mod tests {
         assert_eq!(g.alt, 584_000 + 1500);
         assert_eq!(g.hdg, 5730);
         assert!(g.lat > GeoOrigin::default().origin_e7().0);
-    }
-
-    #[test]
-    fn streams_default_on_and_follow_requests() {
-        let mut s = Streams::default();
-        let mut sent = Vec::new();
-        s.due(0.0, |id| sent.push(id));
-        assert!(
-            sent.contains(&ATTITUDE) && sent.contains(&HEARTBEAT) && !sent.contains(&GPS_RAW_INT)
-        );
-        assert_eq!(s.interval_us(ATTITUDE), 250_000);
-        assert!(s.set_interval(ATTITUDE, 50_000.0, 0.0));
-        assert_eq!(s.interval_us(ATTITUDE), 50_000);
-        let mut n = 0;
-        for step in 0..100 {
-            s.due(step as f64 * 0.01, |id| n += usize::from(id == ATTITUDE));
-        }
-        assert_eq!(n, 20); // 1 s at 20 Hz
-        assert!(s.set_interval(ATTITUDE, -1.0, 1.0));
-        assert_eq!(s.interval_us(ATTITUDE), -1);
-        assert!(!s.set_interval(12345, 1000.0, 1.0));
-        s.request_data_stream(MavDataStream::MAV_DATA_STREAM_EXTRA3, 2, true, 1.0);
-        assert_eq!(s.interval_us(SYSTEM_TIME), 500_000);
     }
 
     #[test]

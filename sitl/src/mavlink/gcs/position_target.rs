@@ -12,7 +12,15 @@
 //! - A NaN, infinite or implausible value in a field that is used refuses the whole message; the
 //!   caller stops the vehicle and reports the reason.
 
+// The body frames are deprecated in MAVLink (2019) but are what ArduPilot reads and the companion
+// sends.
+#![allow(deprecated)]
+
 use depthnav_contract::frames::{ned_yaw_to_enu, wrap_pi};
+use mavlink::dialects::ardupilotmega::MavFrame;
+
+use crate::mavlink::autopilot::{GuidedTarget, YawTarget};
+use crate::mavlink::mav_frame;
 
 /// Vehicle state a setpoint is interpreted against (world ENU).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -23,40 +31,10 @@ pub struct Pose {
     pub yaw: f32,
 }
 
-/// How the vehicle's heading should move.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum YawTarget {
-    /// Keep the heading (yaw rate 0).
-    Hold,
-    /// Turn to this heading, rad, ENU.
-    Heading(f32),
-    /// Turn at this rate, rad/s, counter-clockwise positive (ENU).
-    Rate(f32),
-}
-
-/// What GUIDED flies, in the world frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum GuidedTarget {
-    /// Fly to and hold a position: `[east, north, z]`, m, z the body-centre height (world).
-    Position {
-        /// Target, m, ENU.
-        position: [f32; 3],
-        /// Heading demand.
-        yaw: YawTarget,
-    },
-    /// Fly at a world velocity: `[east, north, up]`, m/s. Zero `up` holds the altitude.
-    Velocity {
-        /// Velocity, m/s, ENU.
-        velocity: [f32; 3],
-        /// Heading demand.
-        yaw: YawTarget,
-    },
-}
-
 /// SET_POSITION_TARGET_LOCAL_NED's fields that matter, as numbers.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LocalTarget {
-    /// `MAV_FRAME` id.
+    /// `MAV_FRAME` number (an unsupported one is refused by its number).
     pub frame: u8,
     /// `POSITION_TARGET_TYPEMASK` bits.
     pub type_mask: u16,
@@ -72,30 +50,29 @@ pub struct LocalTarget {
     pub yaw_rate: f32,
 }
 
-/// Type mask bits (`POSITION_TARGET_TYPEMASK`).
+/// Type mask bits, from the crate's `POSITION_TARGET_TYPEMASK`.
 pub mod mask {
-    /// All three position bits.
-    pub const POSITION: u16 = 0b111;
-    /// All three velocity bits.
-    pub const VELOCITY: u16 = 0b111 << 3;
-    /// All three acceleration bits.
-    pub const ACCELERATION: u16 = 0b111 << 6;
-    /// Acceleration is a force.
-    pub const FORCE: u16 = 1 << 9;
-    /// Ignore yaw.
-    pub const YAW: u16 = 1 << 10;
-    /// Ignore yaw rate.
-    pub const YAW_RATE: u16 = 1 << 11;
-}
+    use mavlink::dialects::ardupilotmega::PositionTargetTypemask as T;
 
-/// Frames ArduCopter accepts here.
-pub const MAV_FRAME_LOCAL_NED: u8 = 1;
-/// Position relative to the vehicle, NED axes.
-pub const MAV_FRAME_LOCAL_OFFSET_NED: u8 = 7;
-/// Vehicle-relative, yaw-aligned axes.
-pub const MAV_FRAME_BODY_NED: u8 = 8;
-/// Vehicle-relative, yaw-aligned axes.
-pub const MAV_FRAME_BODY_OFFSET_NED: u8 = 9;
+    /// All three position bits.
+    pub const POSITION: u16 = T::POSITION_TARGET_TYPEMASK_X_IGNORE.bits()
+        | T::POSITION_TARGET_TYPEMASK_Y_IGNORE.bits()
+        | T::POSITION_TARGET_TYPEMASK_Z_IGNORE.bits();
+    /// All three velocity bits.
+    pub const VELOCITY: u16 = T::POSITION_TARGET_TYPEMASK_VX_IGNORE.bits()
+        | T::POSITION_TARGET_TYPEMASK_VY_IGNORE.bits()
+        | T::POSITION_TARGET_TYPEMASK_VZ_IGNORE.bits();
+    /// All three acceleration bits.
+    pub const ACCELERATION: u16 = T::POSITION_TARGET_TYPEMASK_AX_IGNORE.bits()
+        | T::POSITION_TARGET_TYPEMASK_AY_IGNORE.bits()
+        | T::POSITION_TARGET_TYPEMASK_AZ_IGNORE.bits();
+    /// Acceleration is a force.
+    pub const FORCE: u16 = T::POSITION_TARGET_TYPEMASK_FORCE_SET.bits();
+    /// Ignore yaw.
+    pub const YAW: u16 = T::POSITION_TARGET_TYPEMASK_YAW_IGNORE.bits();
+    /// Ignore yaw rate.
+    pub const YAW_RATE: u16 = T::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE.bits();
+}
 
 /// Largest speed component accepted, m/s: more is a bug in the sender, not a command.
 pub const MAX_SPEED_MPS: f32 = 30.0;
@@ -127,10 +104,17 @@ fn body_frd_to_en(v: [f32; 2], yaw_enu: f32) -> [f32; 2] {
 /// Interprets a SET_POSITION_TARGET_LOCAL_NED against the vehicle's pose and home (the local
 /// origin, world ENU). `Err` says why it was refused.
 pub fn interpret(t: &LocalTarget, pose: Pose, home: [f32; 3]) -> Result<GuidedTarget, String> {
-    let body = matches!(t.frame, MAV_FRAME_BODY_NED | MAV_FRAME_BODY_OFFSET_NED);
-    if !matches!(t.frame, MAV_FRAME_LOCAL_NED | MAV_FRAME_LOCAL_OFFSET_NED) && !body {
-        return Err(format!("frame {} not supported", t.frame));
-    }
+    use MavFrame::*;
+    let frame = match mav_frame::of(t.frame) {
+        Some(
+            f @ (MAV_FRAME_LOCAL_NED
+            | MAV_FRAME_LOCAL_OFFSET_NED
+            | MAV_FRAME_BODY_NED
+            | MAV_FRAME_BODY_OFFSET_NED),
+        ) => f,
+        _ => return Err(format!("frame {} not supported", t.frame)),
+    };
+    let body = matches!(frame, MAV_FRAME_BODY_NED | MAV_FRAME_BODY_OFFSET_NED);
     let m = t.type_mask;
     let pos_ignore = m & mask::POSITION == mask::POSITION;
     let vel_ignore = m & mask::VELOCITY == mask::VELOCITY;
@@ -157,7 +141,7 @@ pub fn interpret(t: &LocalTarget, pose: Pose, home: [f32; 3]) -> Result<GuidedTa
     if !pos_ignore {
         check("position", &t.position, MAX_DISTANCE_M)?;
         let [n, e, d] = t.position;
-        let position = match t.frame {
+        let position = match frame {
             MAV_FRAME_LOCAL_NED => [home[0] + e, home[1] + n, home[2] - d],
             MAV_FRAME_LOCAL_OFFSET_NED => {
                 [pose.position[0] + e, pose.position[1] + n, pose.position[2] - d]
@@ -183,6 +167,11 @@ pub fn interpret(t: &LocalTarget, pose: Pose, home: [f32; 3]) -> Result<GuidedTa
 mod tests {
     use super::*;
     use std::f32::consts::FRAC_PI_2;
+
+    const MAV_FRAME_LOCAL_NED: u8 = MavFrame::MAV_FRAME_LOCAL_NED as u8;
+    const MAV_FRAME_LOCAL_OFFSET_NED: u8 = MavFrame::MAV_FRAME_LOCAL_OFFSET_NED as u8;
+    const MAV_FRAME_BODY_NED: u8 = MavFrame::MAV_FRAME_BODY_NED as u8;
+    const MAV_FRAME_BODY_OFFSET_NED: u8 = MavFrame::MAV_FRAME_BODY_OFFSET_NED as u8;
 
     const VELOCITY_ONLY: u16 = 3527;
     const VELOCITY_YAW_RATE: u16 = 1479;
@@ -286,6 +275,12 @@ mod tests {
         let mut r = target(MAV_FRAME_BODY_NED, VELOCITY_YAW_RATE);
         r.yaw_rate = f32::NAN;
         assert_eq!(interpret(&r, POSE, HOME).unwrap_err(), "yaw rate is NaN");
+    }
+
+    #[test]
+    fn mask_bits_are_mavlinks() {
+        assert_eq!((mask::POSITION, mask::VELOCITY, mask::ACCELERATION), (7, 56, 448));
+        assert_eq!((mask::FORCE, mask::YAW, mask::YAW_RATE), (512, 1024, 2048));
     }
 
     #[test]

@@ -1,0 +1,32 @@
+//! The ArduCopter mode machine: arming, modes, takeoff, GUIDED targets, LAND, RTL, AUTO missions,
+//! auto-disarm and crashes. Its own types in ([`VehicleView`], [`Settings`], [`MissionCommand`],
+//! [`GuidedTarget`]), a [`Setpoint`](crate::vehicle::Setpoint) out, [`Event`]s for the MAVLink
+//! layer to report; no physics, no sockets, no MAVLink numbers (the front end decodes frames,
+//! commands and modes at its boundary, as ArduPilot's `AP_Mission::Mission_Command`).
+//!
+//! Heights: `z` is the world height of the body centre (m); home is where the vehicle rested when
+//! the simulator started, so "altitude" in MAVLink (relative to home) is `z - home[2]`.
+//!
+//! # Layout
+//! - [`machine`]: [`Autopilot`], the mode machine (arming, mode changes, the land detector's
+//!   latch, auto-disarm, one step per mode).
+//! - [`guided`]: GUIDED's targets, takeoff climb and velocity timeout.
+//! - [`mission`]: the mission executor (AUTO) and the items it flies.
+//! - [`rtl`]: return to launch (climb, return, land).
+//! - [`types`]: what goes in and out ([`VehicleView`], [`Settings`], [`Event`], [`Mode`], …);
+//!   [`setpoints`]: the setpoints the modes share.
+
+pub mod guided;
+pub mod machine;
+pub mod mission;
+pub mod rtl;
+pub mod setpoints;
+pub mod types;
+
+#[cfg(test)]
+mod tests;
+
+pub use guided::{GuidedTarget, YawTarget};
+pub use machine::Autopilot;
+pub use mission::{Location, MissionCommand, NavItem};
+pub use types::{Event, LandedState, Mode, Settings, Severity, VehicleView};

@@ -1,0 +1,277 @@
+//! The server's side of the links: each open link's outgoing queue, sequence numbers and stream
+//! rates, and the routes learned across them ([`Router`]). Frames are encoded here, one sequence
+//! per link; the caller's `lose` says whether the fault injector loses one
+//! (SIM_LINK_LOSS/SIM_LINK_CUT, by the link's `--mavlink` endpoint).
+
+use std::collections::BTreeMap;
+
+use mavlink::dialects::ardupilotmega::{HEARTBEAT_DATA, MavMessage};
+use mavlink::{Message, MessageData};
+use tokio::sync::mpsc;
+
+use super::framing::RawFrame;
+use super::outbox::{LinkId, Origin, Payload, VEHICLE};
+use super::raw;
+use super::routing::Router;
+use super::streams::Streams;
+
+/// One link's state.
+struct Link {
+    /// Its writer's queue.
+    tx: mpsc::Sender<Vec<u8>>,
+    /// The next frame's sequence number.
+    sequence: u8,
+    /// Its stream rates.
+    streams: Streams,
+    /// Frames encoded this step, sent as one batch.
+    pending: Vec<u8>,
+    /// For logs.
+    name: String,
+    /// Index of its `--mavlink` endpoint (SIM_LINK_MASK).
+    endpoint: usize,
+}
+
+impl Link {
+    fn encode(&mut self, payload: &Payload, lose: impl FnOnce(usize) -> bool) -> Option<usize> {
+        encode(&mut self.pending, &mut self.sequence, self.endpoint, payload, lose)
+    }
+}
+
+/// Appends `payload` to a link's `pending` bytes with its next `sequence` number; returns where
+/// it starts, or `None` (the frame removed, its sequence number skipped) when `lose` loses it.
+fn encode(
+    pending: &mut Vec<u8>,
+    sequence: &mut u8,
+    endpoint: usize,
+    payload: &Payload,
+    lose: impl FnOnce(usize) -> bool,
+) -> Option<usize> {
+    let start = pending.len();
+    payload.encode(pending, *sequence);
+    *sequence = sequence.wrapping_add(1);
+    if lose(endpoint) {
+        pending.truncate(start);
+        None
+    } else {
+        Some(start)
+    }
+}
+
+/// Every open link, by id, and the routes between them.
+pub struct LinkTable {
+    links: BTreeMap<LinkId, Link>,
+    router: Router,
+    /// Scratch: the links a routed frame goes to.
+    forward_to: Vec<LinkId>,
+}
+
+impl Default for LinkTable {
+    fn default() -> Self {
+        Self {
+            links: BTreeMap::new(),
+            router: Router::new(VEHICLE.system_id, VEHICLE.component_id),
+            forward_to: Vec::new(),
+        }
+    }
+}
+
+impl LinkTable {
+    /// A link opened: frames for it go to `tx`.
+    pub fn open(&mut self, id: LinkId, tx: mpsc::Sender<Vec<u8>>, name: String, endpoint: usize) {
+        println!("sitl: link {id} open: {name}");
+        let (streams, pending) = (Streams::default(), Vec::with_capacity(1024));
+        self.links.insert(id, Link { tx, sequence: 0, streams, pending, name, endpoint });
+    }
+
+    /// A link closed: it and its routes are forgotten.
+    pub fn close(&mut self, id: LinkId) {
+        if let Some(l) = self.links.remove(&id) {
+            println!("sitl: link {id} closed: {}", l.name);
+        }
+        self.router.link_closed(id);
+    }
+
+    /// The `--mavlink` endpoint link `id` belongs to.
+    pub fn endpoint(&self, id: LinkId) -> Option<usize> {
+        self.links.get(&id).map(|l| l.endpoint)
+    }
+
+    /// Link `id`'s stream rates.
+    pub fn streams_mut(&mut self, id: LinkId) -> Option<&mut Streams> {
+        self.links.get_mut(&id).map(|l| &mut l.streams)
+    }
+
+    /// Every link back to the default rates (a reboot).
+    pub fn reset_streams(&mut self) {
+        for link in self.links.values_mut() {
+            link.streams = Streams::default();
+        }
+    }
+
+    /// Frames `payload` for link `id`; returns the frame's bytes unless `lose` lost it.
+    pub fn send(
+        &mut self,
+        id: LinkId,
+        payload: &Payload,
+        lose: impl FnOnce(usize) -> bool,
+    ) -> Option<&[u8]> {
+        let link = self.links.get_mut(&id)?;
+        let start = link.encode(payload, lose)?;
+        Some(&link.pending[start..])
+    }
+
+    /// Frames `payload` for every link, in id order.
+    pub fn broadcast(&mut self, payload: &Payload, mut lose: impl FnMut(usize) -> bool) {
+        for link in self.links.values_mut() {
+            link.encode(payload, &mut lose);
+        }
+    }
+
+    /// Frames the telemetry each link has due at `now_s` (simulated), built by `build` (which
+    /// may have nothing to say), link by link in id order.
+    pub fn stream(
+        &mut self,
+        now_s: f64,
+        mut build: impl FnMut(u32) -> Option<MavMessage>,
+        mut lose: impl FnMut(usize) -> bool,
+    ) {
+        for link in self.links.values_mut() {
+            let Link { streams, pending, sequence, endpoint, .. } = link;
+            streams.due(now_s, |id| {
+                if let Some(msg) = build(id) {
+                    encode(pending, sequence, *endpoint, &Payload::Message(msg), &mut lose);
+                }
+            });
+        }
+    }
+
+    /// Passes a frame from `from` on to the other links that should see it (a companion's
+    /// STATUSTEXT and HEARTBEAT reach the ground stations), as ArduPilot routes, unchanged.
+    /// `msg` is the frame decoded, if it was.
+    pub fn route(
+        &mut self,
+        from: Origin,
+        frame: &RawFrame,
+        msg: Option<&MavMessage>,
+        mut lose: impl FnMut(usize) -> bool,
+    ) {
+        self.router.learn(from.link, from.system_id, from.component_id);
+        self.router.forward(
+            from.link,
+            (from.system_id, from.component_id),
+            frame.message_id == HEARTBEAT_DATA::ID,
+            frame_target(frame, msg),
+            self.links.keys().copied(),
+            &mut self.forward_to,
+        );
+        for id in &self.forward_to {
+            if let Some(link) = self.links.get_mut(id)
+                && !lose(link.endpoint)
+            {
+                link.pending.extend_from_slice(frame.bytes());
+            }
+        }
+    }
+
+    /// Sends what each link has pending, one batch per link. A full queue (a client that stopped
+    /// reading) drops the batch.
+    pub fn flush(&mut self) {
+        for link in self.links.values_mut() {
+            if link.pending.is_empty() {
+                continue;
+            }
+            let batch = std::mem::replace(&mut link.pending, Vec::with_capacity(1024));
+            let _ = link.tx.try_send(batch);
+        }
+    }
+}
+
+/// The frame's target system and component, `None` for a message without target fields (or one
+/// this build cannot decode, which ArduPilot also treats as a broadcast). `msg` is the frame
+/// decoded (the messages that carry a `MAV_CMD` are read from the raw frame instead).
+fn frame_target(frame: &RawFrame, msg: Option<&MavMessage>) -> Option<(u8, u8)> {
+    if raw::is_raw(frame.message_id) {
+        return raw::target(frame);
+    }
+    let msg = msg?;
+    Some((msg.target_system_id()?, msg.target_component_id().unwrap_or(0)))
+}
+
+#[cfg(test)]
+mod tests {
+    use mavlink::dialects::ardupilotmega::{
+        HEARTBEAT_DATA, MavAutopilot, MavModeFlag, MavState, MavType, STATUSTEXT_DATA,
+    };
+
+    use super::*;
+    use crate::mavlink::framing::{FrameReader, Sender, encode_message};
+
+    fn table() -> (LinkTable, Vec<mpsc::Receiver<Vec<u8>>>) {
+        let mut t = LinkTable::default();
+        let mut rxs = Vec::new();
+        for id in 1..=2 {
+            let (tx, rx) = mpsc::channel(8);
+            t.open(id, tx, format!("test {id}"), id as usize - 1);
+            rxs.push(rx);
+        }
+        (t, rxs)
+    }
+
+    fn frames(bytes: &[u8]) -> Vec<RawFrame> {
+        let mut r = FrameReader::new();
+        r.push(bytes);
+        std::iter::from_fn(|| r.next_frame()).collect()
+    }
+
+    fn heartbeat() -> MavMessage {
+        MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: 0,
+            mavtype: MavType::MAV_TYPE_ONBOARD_CONTROLLER,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+            base_mode: MavModeFlag::empty(),
+            system_status: MavState::MAV_STATE_ACTIVE,
+            mavlink_version: 3,
+        })
+    }
+
+    #[test]
+    fn each_link_has_its_own_sequence_and_a_lost_frame_skips_one() {
+        let (mut t, mut rxs) = table();
+        let p = Payload::Message(heartbeat());
+        t.broadcast(&p, |_| false);
+        assert!(t.send(1, &p, |_| true).is_none(), "lost");
+        assert!(t.send(1, &p, |_| false).is_some());
+        assert!(t.send(9, &p, |_| false).is_none(), "no such link");
+        t.flush();
+        let seqs = |rx: &mut mpsc::Receiver<Vec<u8>>| {
+            frames(&rx.try_recv().unwrap()).iter().map(|f| f.sequence).collect::<Vec<_>>()
+        };
+        assert_eq!(seqs(&mut rxs[0]), [0, 2]);
+        assert_eq!(seqs(&mut rxs[1]), [0]);
+        assert!(rxs[0].try_recv().is_err(), "one batch per flush");
+    }
+
+    #[test]
+    fn a_companions_statustext_is_routed_to_the_ground_station() {
+        let (mut t, mut rxs) = table();
+        let gcs = Origin { link: 1, system_id: 255, component_id: 190 };
+        let companion = Origin { link: 2, system_id: 1, component_id: 191 };
+        let mut bytes = Vec::new();
+        encode_message(&mut bytes, Sender { system_id: 255, component_id: 190 }, 0, &heartbeat());
+        let hb = frames(&bytes).remove(0);
+        t.route(gcs, &hb, Some(&heartbeat()), |_| false);
+        let text = MavMessage::STATUSTEXT(STATUSTEXT_DATA::DEFAULT);
+        let mut bytes = Vec::new();
+        encode_message(&mut bytes, Sender { system_id: 1, component_id: 191 }, 0, &text);
+        let st = frames(&bytes).remove(0);
+        t.route(companion, &st, Some(&text), |_| false);
+        t.flush();
+        let to_gcs = frames(&rxs[0].try_recv().unwrap());
+        assert_eq!(to_gcs.len(), 1);
+        assert_eq!((to_gcs[0].system_id, to_gcs[0].component_id), (1, 191));
+        let to_companion = frames(&rxs[1].try_recv().unwrap());
+        assert_eq!(to_companion.len(), 1, "the ground station's heartbeat");
+        t.close(1);
+        assert_eq!(t.endpoint(1), None);
+    }
+}
