@@ -4,7 +4,6 @@
 //!
 //! # Layout
 //! - [`config`]: settings from `companion.toml` and flags.
-//! - [`model`]: the ONNX Q-network, loaded and checked once.
 //! - [`source`]: depth sources (UDP stream, recorded file) and the recorder.
 //! - [`pacing`]: which frames the policy decides on, by the frames' timestamps.
 //! - [`depth_check`]: whether a well-formed frame is fit to fly on (age, invalid pixels, frozen).
@@ -15,6 +14,8 @@
 //! - [`link`]: the MAVLink link (TCP, UDP, serial) with a reader thread.
 //! - [`decision_log`]: the CSV decision log.
 //! - [`run`]: the control loop tying them together.
+//!
+//! The Q-network is [`depthnav_policy::QNetwork`], the runtime `train eval` measures too.
 #![warn(missing_docs)]
 
 pub mod autopilot;
@@ -24,7 +25,6 @@ pub mod decision_log;
 pub mod depth_check;
 pub mod link;
 pub mod messages;
-pub mod model;
 pub mod pacing;
 pub mod run;
 pub mod safety;

@@ -3,9 +3,8 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use depthnav_contract::{
-    ACTIONS, FrameClock, FrameStack, NUM_ACTIONS, ObservationSpec, action::argmax,
-};
+use depthnav_contract::{ACTIONS, FrameClock, FrameStack, ObservationSpec, action::argmax};
+use depthnav_policy::{ModelError, QNetwork};
 
 use crate::autopilot::Autopilot;
 use crate::clock::{VehicleClock, host_monotonic_us};
@@ -14,7 +13,6 @@ use crate::decision_log::{Decision, DecisionLog, expand_start};
 use crate::depth_check::{DepthChecks, Scene};
 use crate::link::{self, LinkEvent, LinkStats, LinkWriter};
 use crate::messages::{self, BodyVelocity};
-use crate::model::{ModelError, QNetwork};
 use crate::safety::{Change, Command, Event, Hold, State, Supervisor};
 use crate::source::{DepthSource, Recorder, ReplaySource, SourceEvent, SourceStats, UdpSource};
 
@@ -147,7 +145,6 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
     let mut pacer = crate::pacing::Pacer::new(settings.policy_period_s);
     let mut stack = FrameStack::new(spec);
     let mut observation = vec![0.0f32; spec.observation_len()];
-    let mut q = [0.0f32; NUM_ACTIONS];
     let mut autopilot = Autopilot::default();
     let mut summary = Summary::default();
     let stop_period = Duration::from_secs_f64(settings.policy_period_s);
@@ -302,17 +299,17 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                 }
                 stack.write_observation(&mut observation);
                 let infer_start = Instant::now();
-                let result = network.q_values(&observation, &mut q);
+                let result = network.q_values(&observation);
                 let inference_us = infer_start.elapsed().as_micros() as u64;
                 let choice = match result {
-                    Ok(()) if q.iter().all(|v| v.is_finite()) => argmax(&q),
-                    Ok(()) => None,
+                    Ok(q) if q.iter().all(|v| v.is_finite()) => argmax(&q).map(|a| (a, q)),
+                    Ok(_) => None,
                     Err(e) => {
                         eprintln!("companion: {e}");
                         None
                     }
                 };
-                let Some(action) = choice else {
+                let Some((action, q)) = choice else {
                     let out = supervisor.handle(Event::InferenceFailed, seconds(Instant::now()));
                     on_change(out.change, &mut writer, &mut stack, &mut pacer, &mut next_stop);
                     continue;

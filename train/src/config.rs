@@ -100,6 +100,10 @@ pub struct Config {
     /// Nearest lidar return below which the turning reward applies, m.
     #[arg(long, default_value_t = Config::default().turn_zone_m)]
     pub turn_zone_m: f32,
+    /// Width of the lidar sector ahead whose nearest return decides the turning zone, degrees
+    /// (360 = the paper: beside and behind count too).
+    #[arg(long, default_value_t = Config::default().turn_zone_fov_deg)]
+    pub turn_zone_fov_deg: f32,
     /// Reward of a collision.
     #[arg(long, default_value_t = Config::default().collision_reward, allow_negative_numbers = true)]
     pub collision_reward: f32,
@@ -195,6 +199,7 @@ impl Default for Config {
             runs_dir: "runs".into(),
             max_steps: task.max_steps,
             turn_zone_m: task.turn_zone_m,
+            turn_zone_fov_deg: task.turn_zone_fov_deg,
             collision_reward: task.collision_reward,
             random_spawn_prob: 0.5,
             spawn_clearance_m: task.spawn_clearance_m,
@@ -302,6 +307,9 @@ impl Config {
                 "num_envs, batch_size, hidden, train_frequency and n_step must be positive",
             );
         }
+        if !(self.turn_zone_fov_deg > 0.0 && self.turn_zone_fov_deg <= 360.0) {
+            return bad("turn_zone_fov_deg must lie in (0, 360]");
+        }
         if self.buffer_size < self.batch_size {
             return bad("buffer_size must hold at least one batch");
         }
@@ -355,6 +363,7 @@ impl Config {
         TaskConfig {
             max_steps: self.max_steps,
             turn_zone_m: self.turn_zone_m,
+            turn_zone_fov_deg: self.turn_zone_fov_deg,
             collision_reward: self.collision_reward,
             random_spawn_prob: self.random_spawn_prob,
             spawn_clearance_m: self.spawn_clearance_m,

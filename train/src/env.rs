@@ -76,6 +76,9 @@ pub struct TaskConfig {
     pub max_steps: usize,
     /// Nearest lidar return below which the turning reward applies, m (1.5).
     pub turn_zone_m: f32,
+    /// Width of the lidar sector, centred straight ahead, whose nearest return decides the zone,
+    /// degrees: 360 (the paper) counts obstacles beside and behind the vehicle too.
+    pub turn_zone_fov_deg: f32,
     /// Reward of a collision (−10).
     pub collision_reward: f32,
     /// Chance that an episode starts at a random free point instead of the map's spawn (0 = paper).
@@ -102,6 +105,7 @@ impl Default for TaskConfig {
         Self {
             max_steps: 500,
             turn_zone_m: 1.5,
+            turn_zone_fov_deg: 360.0,
             collision_reward: -10.0,
             random_spawn_prob: 0.0,
             spawn_clearance_m: 1.0,
@@ -146,6 +150,22 @@ pub fn reward(task: &TaskConfig, action: &Action, nearest_m: f32, collided: bool
     } else {
         action.yaw_rate_rps.abs() - action.forward_mps
     }
+}
+
+/// The nearest of the lidar `ranges` (beam 0 straight ahead, evenly spaced counter-clockwise)
+/// within `fov_deg` centred straight ahead, m.
+pub fn nearest_in_sector(ranges: &[f32], fov_deg: f32) -> f32 {
+    let half = 0.5 * fov_deg;
+    let per_beam = 360.0 / ranges.len().max(1) as f32;
+    ranges
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| {
+            let angle = i as f32 * per_beam;
+            angle <= half || 360.0 - angle <= half
+        })
+        .map(|(_, &r)| r)
+        .fold(f32::INFINITY, f32::min)
 }
 
 /// Why an environment cannot be built.
@@ -341,6 +361,11 @@ impl Env for NavEnv {
         }
         self.observe(obs);
         let nearest = self.sim.lidar_min_m();
+        let nearest = if self.task.turn_zone_fov_deg < 360.0 {
+            nearest_in_sector(self.sim.lidar_scan(), self.task.turn_zone_fov_deg)
+        } else {
+            nearest
+        };
         let collided = collision.is_some();
         let r = reward(&self.task, &a, nearest, collided);
         self.stats.steps += 1;
@@ -406,6 +431,19 @@ mod tests {
         env.task.room_prob = 0.0;
         env.reset(&mut rng, &mut obs);
         assert!(Arc::ptr_eq(env.world(), &home), "back on the training map");
+    }
+
+    #[test]
+    fn the_zone_sector_sees_only_ahead() {
+        let mut ranges = vec![5.0; 360];
+        ranges[180] = 0.5; // behind
+        ranges[100] = 0.7; // left, beyond ±45°
+        ranges[350] = 2.0; // 10° right of ahead
+        assert_eq!(nearest_in_sector(&ranges, 90.0), 2.0);
+        assert_eq!(nearest_in_sector(&ranges, 210.0), 0.7);
+        assert_eq!(nearest_in_sector(&ranges, 360.0), 0.5);
+        ranges[45] = 1.0; // the sector's edge counts
+        assert_eq!(nearest_in_sector(&ranges, 90.0), 1.0);
     }
 
     #[test]

@@ -8,14 +8,15 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use depthnav_contract::NUM_ACTIONS;
 use depthnav_contract::ObservationSpec;
 use depthnav_contract::action::argmax;
+use depthnav_policy::{ModelError, QNetwork};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::env::{Env, EnvError, NavEnv, TaskConfig, load_world};
-use crate::onnx::{Policy, PolicyError};
 use sitl::sensors::InvalidPixels;
 
 /// One trial.
@@ -74,7 +75,7 @@ pub struct MapResult {
 pub enum EvalError {
     /// The model cannot be loaded or run.
     #[error(transparent)]
-    Policy(#[from] PolicyError),
+    Policy(#[from] ModelError),
     /// A map cannot be loaded.
     #[error("{0}")]
     Map(String),
@@ -88,8 +89,8 @@ pub enum EvalError {
 
 /// What `train eval` flies: a network through tract, or the classical baseline.
 pub enum EvalPolicy {
-    /// An ONNX model, as the companion runs it.
-    Onnx(Policy),
+    /// An ONNX model, through the companion's runtime.
+    Onnx(QNetwork),
     /// The reactive rule ([`crate::reactive`]).
     Reactive(crate::reactive::Reactive),
 }
@@ -102,10 +103,10 @@ impl EvalPolicy {
         }
     }
 
-    fn q_values(&self, obs: &[f32]) -> Result<Vec<f32>, EvalError> {
+    fn q_values(&mut self, obs: &[f32]) -> Result<[f32; NUM_ACTIONS], EvalError> {
         match self {
             Self::Onnx(p) => Ok(p.q_values(obs)?),
-            Self::Reactive(r) => Ok(r.scores(obs).to_vec()),
+            Self::Reactive(r) => Ok(r.scores(obs)),
         }
     }
 }
@@ -113,7 +114,7 @@ impl EvalPolicy {
 /// Runs `trials` trials of `policy` on the map at `map_path`; headings come from `seed`; `invalid`
 /// draws invalid pixels into the camera's frames (default: a clean camera, as in the paper).
 pub fn evaluate_map(
-    policy: &EvalPolicy,
+    policy: &mut EvalPolicy,
     map_path: &Path,
     trials: usize,
     max_steps: usize,

@@ -8,7 +8,7 @@
 //! - [`replay`]: the replay buffer.
 //! - [`d3qn`]: the training loop, top to bottom.
 //! - [`checkpoint`]: saving and resuming a run.
-//! - [`onnx`]: writing the policy as ONNX and running it through tract.
+//! - [`onnx`]: writing the policy as ONNX (run by [`depthnav_policy::QNetwork`], as on the drone).
 //! - [`eval`]: the paper's Table 1 on our maps, through the ONNX model (or the baseline).
 //! - [`reactive`]: the classical baseline, a hand-written reactive rule.
 //! - [`plot`]: training curves and their CSV.

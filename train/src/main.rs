@@ -14,6 +14,7 @@ use std::time::{Instant, SystemTime, UNIX_EPOCH};
 use burn::module::Module;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use depthnav_contract::{NUM_ACTIONS, ObservationSpec};
+use depthnav_policy::QNetwork;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sitl::sensors::InvalidPixels;
@@ -355,9 +356,9 @@ fn evaluate(
     out: &Path,
     invalid: InvalidPixels,
 ) -> Result<(), AnyError> {
-    let (policy, label) = match model {
+    let (mut policy, label) = match model {
         Some(path) if !reactive => (
-            eval::EvalPolicy::Onnx(onnx::Policy::load(path, ObservationSpec::DEFAULT)?),
+            eval::EvalPolicy::Onnx(QNetwork::load(path, &ObservationSpec::DEFAULT)?),
             path.display().to_string(),
         ),
         _ => (
@@ -369,7 +370,7 @@ fn evaluate(
     let started = Instant::now();
     let mut results = Vec::new();
     for map in maps {
-        let r = eval::evaluate_map(&policy, map, trials, max_steps, seed, invalid)?;
+        let r = eval::evaluate_map(&mut policy, map, trials, max_steps, seed, invalid)?;
         // Named after the map (`room-7` for `room:7`), a name safe in any file system.
         let png = out.join(format!("{}.png", r.name));
         eval::draw_trajectories(map, &r, &png)?;
@@ -396,7 +397,15 @@ fn evaluate(
         "trials": trials,
         "seed": seed,
         "max_steps": max_steps,
-        "invalid_pixels": format!("{invalid:?}"),
+        // As `--invalid` takes them: hole rate, blob, band, blank frame.
+        "invalid_pixels": if invalid.any() {
+            format!(
+                "{},{},{},{}",
+                invalid.pixel_max, invalid.blob_prob, invalid.band_prob, invalid.blank_prob
+            )
+        } else {
+            "off".into()
+        },
         "wall_s": started.elapsed().as_secs_f64(),
         "maps": results,
     });

@@ -1,5 +1,5 @@
-//! The policy as ONNX: writing it from trained weights, and running it through tract, the same
-//! inference path as the companion.
+//! The policy as ONNX: writing it from trained weights. It is loaded and run by
+//! [`depthnav_policy::QNetwork`], the companion's runtime, which checks this interface.
 //!
 //! The file has one input `depth`, float32 `[N, 4, 24, 32]` (the observation stack, oldest frame
 //! first, depths normalised by the contract's pipeline), and one output `q`, float32 `[N, 10]`
@@ -10,20 +10,16 @@
 //! [`NetWeights::folded_q_head`]). It is built directly as ONNX protobuf with tract's generated
 //! message types, so no exporter version decides which operators appear.
 
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::path::Path;
 
-use depthnav_contract::{NUM_ACTIONS, ObservationSpec};
+use depthnav_contract::NUM_ACTIONS;
 use prost::Message;
 use tract_onnx::pb;
-use tract_onnx::prelude::*;
 
 use crate::net::{CONVS, DenseWeights, NetWeights};
 
-/// Name of the graph's input.
-pub const INPUT_NAME: &str = "depth";
-/// Name of the graph's output.
-pub const OUTPUT_NAME: &str = "q";
+pub use depthnav_policy::{INPUT_NAME, OUTPUT_NAME};
+
 /// ONNX operator set the graph is written for.
 pub const OPSET: i64 = 13;
 
@@ -232,206 +228,4 @@ pub fn export(members: &[NetWeights], path: &Path) -> std::io::Result<()> {
         std::fs::create_dir_all(dir)?;
     }
     std::fs::write(path, ensemble_bytes(members))
-}
-
-/// Why a model cannot be loaded or run.
-#[derive(Debug, thiserror::Error)]
-pub enum PolicyError {
-    /// The file cannot be read.
-    #[error("cannot read model {path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
-    },
-    /// tract cannot parse or optimise the file: not ONNX, or damaged.
-    #[error("model {path} is not a loadable ONNX model: {message}")]
-    Load {
-        /// The file.
-        path: PathBuf,
-        /// tract's explanation.
-        message: String,
-    },
-    /// The model's input or output is not the policy's.
-    #[error("model {path} has {what} {got}, expected {expected}")]
-    Shape {
-        /// The file.
-        path: PathBuf,
-        /// "input" or "output".
-        what: &'static str,
-        /// Shape found.
-        got: String,
-        /// Shape required.
-        expected: String,
-    },
-    /// The observations passed do not make whole inputs.
-    #[error("{got} floats are not a whole number of {per} -float observations")]
-    BadBatch {
-        /// Floats passed.
-        got: usize,
-        /// Floats per observation.
-        per: usize,
-    },
-    /// Running the graph failed.
-    #[error("running the model failed: {0}")]
-    Run(String),
-}
-
-/// An ONNX policy ready to run: loaded, checked against the observation spec, optimised once.
-#[derive(Debug, Clone)]
-pub struct Policy {
-    plan: Arc<TypedRunnableModel>,
-    spec: ObservationSpec,
-}
-
-/// Dimensions of a declared graph input or output: `Some(n)` fixed, `None` symbolic or unknown.
-fn declared_dims(info: &pb::ValueInfoProto) -> Option<(i32, Vec<Option<i64>>)> {
-    use pb::tensor_shape_proto::dimension::Value;
-    let Some(pb::type_proto::Value::TensorType(t)) = info.r#type.as_ref()?.value.as_ref() else {
-        return None;
-    };
-    let dims = t.shape.as_ref()?.dim.iter().map(|d| match d.value {
-        Some(Value::DimValue(n)) => Some(n),
-        _ => None,
-    });
-    Some((t.elem_type, dims.collect()))
-}
-
-fn show_dims(dims: &[Option<i64>]) -> String {
-    let d: Vec<String> = dims.iter().map(|d| d.map_or("N".into(), |n| n.to_string())).collect();
-    format!("[{}]", d.join(", "))
-}
-
-/// Checks the graph's declared input and output against the policy's before tract infers shapes,
-/// so a model for another camera or action table is named as such.
-fn check_declared_io(
-    proto: &pb::ModelProto,
-    spec: &ObservationSpec,
-    path: &Path,
-) -> Result<(), PolicyError> {
-    let Some(graph) = proto.graph.as_ref() else {
-        return Err(PolicyError::Load {
-            path: path.into(),
-            message: "the file holds no graph".into(),
-        });
-    };
-    let init: Vec<&str> = graph.initializer.iter().map(|t| t.name.as_str()).collect();
-    let inputs: Vec<&pb::ValueInfoProto> =
-        graph.input.iter().filter(|i| !init.contains(&i.name.as_str())).collect();
-    let float = pb::tensor_proto::DataType::Float as i32;
-    let expected_in = format!("F32 [N, {}, {}, {}]", spec.stack, spec.height, spec.width);
-    let want_in = [spec.stack, spec.height, spec.width].map(|d| Some(d as i64));
-    let input = inputs.first().and_then(|i| declared_dims(i));
-    let in_ok = inputs.len() == 1
-        && matches!(&input, Some((t, d)) if *t == float && d.len() == 4 && d[1..] == want_in);
-    if !in_ok {
-        let got = match &input {
-            Some((t, d)) => {
-                format!("{} input(s), the first of ONNX type {t} {}", inputs.len(), show_dims(d))
-            }
-            None => format!("{} input(s), the first without a tensor shape", inputs.len()),
-        };
-        return Err(PolicyError::Shape {
-            path: path.into(),
-            what: "input",
-            got,
-            expected: expected_in,
-        });
-    }
-    let output = graph.output.first().and_then(declared_dims);
-    let out_ok = graph.output.len() == 1
-        && matches!(&output, Some((t, d)) if *t == float && d.len() == 2 && d[1] == Some(NUM_ACTIONS as i64));
-    if !out_ok {
-        let got = output.map_or("no tensor shape".into(), |(_, d)| show_dims(&d));
-        return Err(PolicyError::Shape {
-            path: path.into(),
-            what: "output",
-            got,
-            expected: format!("F32 [N, {NUM_ACTIONS}]"),
-        });
-    }
-    Ok(())
-}
-
-fn dims_string(shape: &ShapeFact) -> String {
-    format!("{shape:?}")
-}
-
-impl Policy {
-    /// Loads the model at `path` for observations of `spec`.
-    pub fn load(path: &Path, spec: ObservationSpec) -> Result<Self, PolicyError> {
-        let bytes =
-            std::fs::read(path).map_err(|source| PolicyError::Io { path: path.into(), source })?;
-        Self::from_bytes(&bytes, spec, path)
-    }
-
-    /// Loads a model from its bytes (`path` only names it in errors).
-    pub fn from_bytes(
-        bytes: &[u8],
-        spec: ObservationSpec,
-        path: &Path,
-    ) -> Result<Self, PolicyError> {
-        let load =
-            |e: TractError| PolicyError::Load { path: path.into(), message: format!("{e:#}") };
-        let proto = pb::ModelProto::decode(bytes).map_err(|e| PolicyError::Load {
-            path: path.into(),
-            message: format!("not ONNX protobuf: {e}"),
-        })?;
-        check_declared_io(&proto, &spec, path)?;
-        let model = onnx().model_for_read(&mut &bytes[..]).map_err(load)?;
-        let typed = model.into_typed().map_err(load)?;
-        let expected_in = [spec.stack, spec.height, spec.width];
-        let input = typed.input_fact(0).map_err(load)?.clone();
-        let in_ok = input.rank() == 4
-            && input
-                .shape
-                .iter()
-                .skip(1)
-                .zip(expected_in)
-                .all(|(d, e)| d.to_i64().ok() == Some(e as i64));
-        if !in_ok || input.datum_type != f32::datum_type() || typed.inputs.len() != 1 {
-            return Err(PolicyError::Shape {
-                path: path.into(),
-                what: "input",
-                got: format!("{:?} {}", input.datum_type, dims_string(&input.shape)),
-                expected: format!("F32 [N, {}, {}, {}]", spec.stack, spec.height, spec.width),
-            });
-        }
-        let output = typed.output_fact(0).map_err(load)?.clone();
-        let out_ok =
-            output.rank() == 2 && output.shape[1].to_i64().ok() == Some(NUM_ACTIONS as i64);
-        if !out_ok || typed.outputs.len() != 1 {
-            return Err(PolicyError::Shape {
-                path: path.into(),
-                what: "output",
-                got: dims_string(&output.shape),
-                expected: format!("[N, {NUM_ACTIONS}]"),
-            });
-        }
-        let plan = typed.into_optimized().map_err(load)?.into_runnable().map_err(load)?;
-        Ok(Self { plan, spec })
-    }
-
-    /// The observation spec the model was checked against.
-    pub fn spec(&self) -> &ObservationSpec {
-        &self.spec
-    }
-
-    /// Q-values `[n, 10]`, row-major, for `obs` holding `n` observations back to back.
-    pub fn q_values(&self, obs: &[f32]) -> Result<Vec<f32>, PolicyError> {
-        let per = self.spec.observation_len();
-        if obs.is_empty() || !obs.len().is_multiple_of(per) {
-            return Err(PolicyError::BadBatch { got: obs.len(), per });
-        }
-        let n = obs.len() / per;
-        let input =
-            Tensor::from_shape(&[n, self.spec.stack, self.spec.height, self.spec.width], obs)
-                .map_err(|e| PolicyError::Run(format!("{e:#}")))?;
-        let out =
-            self.plan.run(tvec!(input.into())).map_err(|e| PolicyError::Run(format!("{e:#}")))?;
-        let q =
-            out[0].to_plain_array_view::<f32>().map_err(|e| PolicyError::Run(format!("{e:#}")))?;
-        Ok(q.iter().copied().collect())
-    }
 }

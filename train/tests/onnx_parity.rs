@@ -1,19 +1,28 @@
-//! The exported ONNX graph computes the trainer's Q-values: tract's output equals burn's to 1e-4
-//! on random inputs, and bad model files get clear errors.
+//! The exported ONNX graph computes the trainer's Q-values: through the companion's runtime
+//! ([`depthnav_policy::QNetwork`], one observation at a time) it equals burn's to 1e-4 on random
+//! inputs, and a network for another camera is refused. The runtime's own refusals are tested in
+//! `policy/tests/model.rs`.
 
 use std::path::PathBuf;
 
 use burn::tensor::Device;
 use depthnav_contract::{NUM_ACTIONS, ObservationSpec};
+use depthnav_policy::{ModelError, QNetwork};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use train::net::{NetShape, QNet, observations_tensor};
-use train::onnx::{Policy, PolicyError, export, onnx_bytes};
+use train::onnx::{export, onnx_bytes};
 
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("train-onnx-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+/// Q-values `[n, 10]`, row-major, for `obs` holding `n` observations back to back.
+fn q_values(policy: &mut QNetwork, obs: &[f32]) -> Vec<f32> {
+    let per = policy.spec().observation_len();
+    obs.chunks_exact(per).flat_map(|o| policy.q_values(o).unwrap()).collect()
 }
 
 fn shape() -> NetShape {
@@ -29,7 +38,7 @@ fn tract_matches_the_trainer_on_random_inputs() {
     let dir = temp_dir("parity");
     let path = dir.join("d3qn.onnx");
     export(&[net.weights(&shape)], &path).unwrap();
-    let policy = Policy::load(&path, ObservationSpec::DEFAULT).unwrap();
+    let mut policy = QNetwork::load(&path, &ObservationSpec::DEFAULT).unwrap();
 
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     for n in [1usize, 3, 8] {
@@ -39,7 +48,7 @@ fn tract_matches_the_trainer_on_random_inputs() {
             .into_data()
             .try_to_vec::<f32>()
             .unwrap();
-        let got = policy.q_values(&obs).unwrap();
+        let got = q_values(&mut policy, &obs);
         assert_eq!(got.len(), n * NUM_ACTIONS);
         let worst = got.iter().zip(&expected).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
         assert!(worst < 1e-4, "batch {n}: largest difference {worst}");
@@ -60,7 +69,7 @@ fn an_ensemble_computes_the_mean_of_its_members_q_values() {
     let dir = temp_dir("ensemble");
     let path = dir.join("ensemble.onnx");
     export(&members.iter().map(|m| m.weights(&shape)).collect::<Vec<_>>(), &path).unwrap();
-    let policy = Policy::load(&path, ObservationSpec::DEFAULT).unwrap();
+    let mut policy = QNetwork::load(&path, &ObservationSpec::DEFAULT).unwrap();
 
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let n = 4;
@@ -72,7 +81,7 @@ fn an_ensemble_computes_the_mean_of_its_members_q_values() {
             .unwrap()
     };
     let each: Vec<Vec<f32>> = members.iter().map(q_of).collect();
-    let got = policy.q_values(&obs).unwrap();
+    let got = q_values(&mut policy, &obs);
     for (i, g) in got.iter().enumerate() {
         let mean = each.iter().map(|q| q[i]).sum::<f32>() / 3.0;
         assert!((g - mean).abs() < 1e-4, "entry {i}: {g} against the mean {mean}");
@@ -125,33 +134,19 @@ fn trained_weights_survive_the_fold_of_the_dueling_head() {
 }
 
 #[test]
-fn missing_corrupt_and_wrong_shaped_models_are_refused() {
-    let dir = temp_dir("bad");
-    let spec = ObservationSpec::DEFAULT;
-    let missing = Policy::load(&dir.join("nope.onnx"), spec).unwrap_err();
-    assert!(matches!(missing, PolicyError::Io { .. }), "{missing}");
-    assert!(missing.to_string().contains("nope.onnx"));
-
-    let garbage = dir.join("garbage.onnx");
-    std::fs::write(&garbage, b"this is not protobuf at all \xff\xfe").unwrap();
-    let err = Policy::load(&garbage, spec).unwrap_err();
-    assert!(matches!(err, PolicyError::Load { .. }), "{err}");
-
+fn a_network_for_another_camera_is_refused() {
     let device = Device::flex();
+    let spec = ObservationSpec::DEFAULT;
+    let dir = temp_dir("camera");
     let good = onnx_bytes(&QNet::new(&shape(), &device).weights(&shape()));
-    let truncated = dir.join("truncated.onnx");
-    std::fs::write(&truncated, &good[..good.len() / 2]).unwrap();
-    assert!(matches!(Policy::load(&truncated, spec), Err(PolicyError::Load { .. })));
+    QNetwork::from_bytes(&good, &spec, &dir.join("good.onnx")).unwrap();
 
     // A network for 48×64 frames is not this policy.
     let big = NetShape { height: 48, width: 64, ..shape() };
     let wrong = dir.join("wrong.onnx");
     export(&[QNet::new(&big, &device).weights(&big)], &wrong).unwrap();
-    let err = Policy::load(&wrong, spec).unwrap_err();
-    assert!(matches!(err, PolicyError::Shape { what: "input", .. }), "{err}");
+    let err = QNetwork::load(&wrong, &spec).unwrap_err();
+    assert!(matches!(err, ModelError::WrongInterface { what: "input", .. }), "{err}");
     assert!(err.to_string().contains("expected F32 [N, 4, 24, 32]"), "{err}");
-
-    let policy = Policy::from_bytes(&good, spec, &dir.join("good.onnx")).unwrap();
-    assert!(matches!(policy.q_values(&[0.5; 10]), Err(PolicyError::BadBatch { .. })));
     std::fs::remove_dir_all(&dir).unwrap();
 }

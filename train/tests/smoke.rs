@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use burn::tensor::Device;
 use depthnav_contract::ObservationSpec;
+use depthnav_policy::QNetwork;
 use sitl::world::World;
 use train::config::Config;
 use train::env::{Env, NavEnv, TaskConfig};
@@ -51,9 +52,9 @@ fn train_export_eval_on_the_simulator() {
     let net = checkpoint::load_net(&ckpt, "online", &config, &Device::flex()).unwrap();
     let model = dir.join("d3qn.onnx");
     onnx::export(&[net.weights(&config.net_shape())], &model).unwrap();
-    let policy = eval::EvalPolicy::Onnx(onnx::Policy::load(&model, spec).unwrap());
+    let mut policy = eval::EvalPolicy::Onnx(QNetwork::load(&model, &spec).unwrap());
     let result =
-        eval::evaluate_map(&policy, &map("map_a.toml"), 1, 30, 7, Default::default()).unwrap();
+        eval::evaluate_map(&mut policy, &map("map_a.toml"), 1, 30, 7, Default::default()).unwrap();
     assert_eq!(result.total, 1);
     let trial = &result.trials[0];
     assert!(trial.steps >= 1 && trial.steps <= 30);

@@ -14,10 +14,10 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Parser;
-use companion::model::QNetwork;
 use depthnav_contract::{
     DepthFrame, DepthImage, FrameStack, NUM_ACTIONS, ObservationSpec, action::argmax,
 };
+use depthnav_policy::QNetwork;
 
 /// Times tract inference and the frame-to-action pipeline.
 #[derive(Parser)]
@@ -68,22 +68,19 @@ fn main() -> Result<(), String> {
         ));
     }
     let observations: Vec<&[f32]> = inputs.chunks_exact(n).collect();
-    let mut q = [0.0f32; NUM_ACTIONS];
-
     let mut tract = Vec::with_capacity(args.iters);
     for i in 0..args.warmup + args.iters {
         let t = Instant::now();
-        net.q_values(observations[i % observations.len()], &mut q).map_err(|e| e.to_string())?;
+        net.q_values(observations[i % observations.len()]).map_err(|e| e.to_string())?;
         if i >= args.warmup {
             tract.push(t.elapsed().as_secs_f64() * 1e6);
         }
     }
-    net.q_values(observations[0], &mut q).map_err(|e| e.to_string())?;
-    let first_q = q;
+    let first_q = net.q_values(observations[0]).map_err(|e| e.to_string())?;
     if let Some(path) = &args.q_out {
         let mut bytes = Vec::with_capacity(observations.len() * NUM_ACTIONS * 4);
         for obs in &observations {
-            net.q_values(obs, &mut q).map_err(|e| e.to_string())?;
+            let q = net.q_values(obs).map_err(|e| e.to_string())?;
             bytes.extend(q.iter().flat_map(|v| v.to_le_bytes()));
         }
         std::fs::write(path, bytes).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -119,7 +116,7 @@ fn main() -> Result<(), String> {
             DepthFrame::decode(&datagrams[i % datagrams.len()]).map_err(|e| e.to_string())?;
         stack.push_image(&frame.image).map_err(|e| e.to_string())?;
         stack.write_observation(&mut observation);
-        net.q_values(&observation, &mut q).map_err(|e| e.to_string())?;
+        let q = net.q_values(&observation).map_err(|e| e.to_string())?;
         let action = argmax(&q).ok_or("no action")?;
         if i >= args.warmup {
             pipeline.push(t.elapsed().as_secs_f64() * 1e6);
