@@ -1,22 +1,16 @@
-//! depthnav's simulator: one world and vehicle, two front ends.
+//! depthnav's SITL: the simulator core ([`depthnav_sim`], re-exported here module by module) and
+//! its ArduCopter-compatible MAVLink front end, served by the `sitl` binary.
 //!
-//! The trainer steps [`sim::Simulator`] in-process; the `sitl` binary wraps the same simulator in an
-//! ArduCopter-compatible MAVLink front end. A policy sees the same depth frames in both.
+//! The trainer steps the same [`sim::Simulator`] in-process through `depthnav-sim` alone; this
+//! crate adds [`mavlink`] (and with it tokio and the mavlink crate). A policy sees the same depth
+//! frames in both.
 //!
 //! # Layout
-//! - [`map`]: the TOML map format, its validation, and obstacle geometry as vertical prisms.
-//! - [`world`]: rapier colliders built from a map; collision queries.
-//! - [`vehicle`]: quadrotor rigid body, motors, and the cascaded ArduCopter-style controller.
-//! - [`sensors`]: depth camera and planar lidar by ray casting, with an optional noise model.
-//! - [`sim`]: the headless stepping API (setpoint in, time advanced, sensors and collisions out).
-//! - [`render`]: top-down map pictures with trajectories.
+//! - [`map`], [`world`], [`vehicle`], [`sensors`], [`sim`], [`render`]: the simulator core
+//!   (`sitl/core/`, crate `depthnav-sim`).
 //! - [`mavlink`]: the ArduCopter-compatible MAVLink front end of the `sitl` binary.
 #![warn(missing_docs)]
 
-pub mod map;
+pub use depthnav_sim::{map, render, sensors, sim, vehicle, world};
+
 pub mod mavlink;
-pub mod render;
-pub mod sensors;
-pub mod sim;
-pub mod vehicle;
-pub mod world;
