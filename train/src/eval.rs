@@ -14,14 +14,17 @@ use depthnav_contract::action::argmax;
 use depthnav_policy::{ModelError, QNetwork};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::env::{Env, EnvError, NavEnv, TaskConfig, load_world};
 use sitl::sensors::InvalidPixels;
 
 /// One trial.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Trial {
+    /// The trial's number on its map, 0-based: its heading and simulator seed are the draws of
+    /// [`trial_starts`] at this index (a shard's trials keep the numbers of the whole evaluation).
+    pub index: usize,
     /// Start heading, rad (ENU, counter-clockwise from east).
     pub heading_rad: f32,
     /// Policy steps flown.
@@ -42,7 +45,7 @@ pub struct Trial {
 }
 
 /// All trials on one map, and their summary.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MapResult {
     /// Map name from its file.
     pub name: String,
@@ -111,6 +114,32 @@ impl EvalPolicy {
     }
 }
 
+/// Where one trial starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrialStart {
+    /// The trial's number on its map, 0-based.
+    pub index: usize,
+    /// Start heading, rad (ENU, counter-clockwise from east).
+    pub heading_rad: f32,
+    /// The simulator's seed for the trial (sensor noise, invalid pixels).
+    pub sim_seed: u64,
+}
+
+/// Where each of `trials` trials starts, in trial order.
+///
+/// One ChaCha8 stream from `seed` per map (every map gets the same headings); trial `t` takes the
+/// stream's `t`-th pair of draws, its heading and its simulator seed. A shard that flies only some
+/// trials takes them from this whole list, so it flies them exactly as the whole evaluation does.
+pub fn trial_starts(seed: u64, trials: usize) -> Vec<TrialStart> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..trials)
+        .map(|index| {
+            let heading_rad = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+            TrialStart { index, heading_rad, sim_seed: rng.random() }
+        })
+        .collect()
+}
+
 /// Runs `trials` trials of `policy` on the map at `map_path`; headings come from `seed`; `invalid`
 /// draws invalid pixels into the camera's frames (default: a clean camera, as in the paper).
 pub fn evaluate_map(
@@ -121,19 +150,30 @@ pub fn evaluate_map(
     seed: u64,
     invalid: InvalidPixels,
 ) -> Result<MapResult, EvalError> {
+    fly_trials(policy, map_path, trial_starts(seed, trials), max_steps, invalid)
+}
+
+/// Flies the trials that start at `starts` (some of [`trial_starts`]: a shard's share) as
+/// [`evaluate_map`] does; the result summarises those trials alone.
+pub fn fly_trials(
+    policy: &mut EvalPolicy,
+    map_path: &Path,
+    starts: impl IntoIterator<Item = TrialStart>,
+    max_steps: usize,
+    invalid: InvalidPixels,
+) -> Result<MapResult, EvalError> {
     let world = load_world(map_path).map_err(EvalError::Map)?;
     let world = Arc::new(world);
     let spec: ObservationSpec = *policy.spec();
     let task = TaskConfig { max_steps, random_spawn_prob: 0.0, invalid, ..TaskConfig::default() };
-    let mut env = NavEnv::new(world.clone(), task, spec, seed)?;
+    // The environment's seed only places the idle vehicle: every trial reseeds the simulator.
+    let mut env = NavEnv::new(world.clone(), task, spec, 0)?;
     env.record_trajectories(true);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut obs = vec![0.0; spec.observation_len()];
     let spawn = world.map().spawn.position;
-    let mut results = Vec::with_capacity(trials);
-    for _ in 0..trials {
-        let heading = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
-        env.reset_at(spawn, heading, rng.random(), &mut obs);
+    let mut results = Vec::new();
+    for TrialStart { index, heading_rad: heading, sim_seed } in starts {
+        env.reset_at(spawn, heading, sim_seed, &mut obs);
         loop {
             let q = policy.q_values(&obs)?;
             let action = argmax(&q).ok_or(EvalError::NoAction)?;
@@ -144,6 +184,7 @@ pub fn evaluate_map(
         }
         let s = env.stats();
         results.push(Trial {
+            index,
             heading_rad: heading,
             steps: s.steps,
             complete: s.success(max_steps),
@@ -154,22 +195,79 @@ pub fn evaluate_map(
             path: env.trajectory().map(<[_]>::to_vec).unwrap_or_default(),
         });
     }
-    let n = trials.max(1) as f32;
-    let total_steps: usize = results.iter().map(|t| t.steps).sum();
-    let fast_steps: f32 = results.iter().map(|t| t.fast_share * t.steps as f32).sum();
-    Ok(MapResult {
-        name: world.map().name.clone(),
-        file: map_path.into(),
-        complete: results.iter().filter(|t| t.complete).count(),
-        total: trials,
-        average_steps: total_steps as f32 / n,
-        mean_distance_m: results.iter().map(|t| t.distance_m).sum::<f32>() / n,
-        collisions: results.iter().filter(|t| t.collision.is_some()).count(),
-        fast_share: fast_steps / total_steps.max(1) as f32,
-        map_yaw_deg: world.map().spawn.yaw.map(f32::to_degrees),
-        mean_return: results.iter().map(|t| t.return_).sum::<f32>() / n,
-        trials: results,
-    })
+    Ok(MapResult::summarise(
+        world.map().name.clone(),
+        map_path.into(),
+        world.map().spawn.yaw.map(f32::to_degrees),
+        results,
+    ))
+}
+
+impl MapResult {
+    /// The summary of `trials` on one map, in the order given (sums run in that order, so the same
+    /// trials in the same order give bit-identical figures).
+    pub fn summarise(
+        name: String,
+        file: PathBuf,
+        map_yaw_deg: Option<f32>,
+        trials: Vec<Trial>,
+    ) -> Self {
+        let n = trials.len().max(1) as f32;
+        let total_steps: usize = trials.iter().map(|t| t.steps).sum();
+        let fast_steps: f32 = trials.iter().map(|t| t.fast_share * t.steps as f32).sum();
+        Self {
+            name,
+            file,
+            complete: trials.iter().filter(|t| t.complete).count(),
+            total: trials.len(),
+            average_steps: total_steps as f32 / n,
+            mean_distance_m: trials.iter().map(|t| t.distance_m).sum::<f32>() / n,
+            collisions: trials.iter().filter(|t| t.collision.is_some()).count(),
+            fast_share: fast_steps / total_steps.max(1) as f32,
+            map_yaw_deg,
+            mean_return: trials.iter().map(|t| t.return_).sum::<f32>() / n,
+            trials,
+        }
+    }
+
+    /// One map's result from the parts that shards wrote of it: their trials, numbered, must be
+    /// `0..trials` exactly once each. The merge is the result the whole evaluation writes.
+    pub fn merge(parts: Vec<MapResult>, trials: usize) -> Result<Self, String> {
+        let Some(first) = parts.first() else {
+            return Err("no parts to merge".into());
+        };
+        let (name, file, map_yaw_deg) = (first.name.clone(), first.file.clone(), first.map_yaw_deg);
+        let mut slots: Vec<Option<Trial>> = vec![None; trials];
+        let mut repeated = Vec::new();
+        let mut beyond = Vec::new();
+        for part in parts {
+            if part.name != name || part.file != file || part.map_yaw_deg != map_yaw_deg {
+                return Err(format!(
+                    "parts of different maps: {} ({}) and {} ({})",
+                    name,
+                    file.display(),
+                    part.name,
+                    part.file.display()
+                ));
+            }
+            for trial in part.trials {
+                match slots.get_mut(trial.index) {
+                    None => beyond.push(trial.index),
+                    Some(Some(_)) => repeated.push(trial.index),
+                    Some(slot) => *slot = Some(trial),
+                }
+            }
+        }
+        let missing: Vec<usize> =
+            slots.iter().enumerate().filter(|(_, t)| t.is_none()).map(|(i, _)| i).collect();
+        if !(missing.is_empty() && repeated.is_empty() && beyond.is_empty()) {
+            return Err(format!(
+                "{name}: of trials 0..{trials}, missing {missing:?}, flown twice {repeated:?}, \
+                 beyond the last {beyond:?}"
+            ));
+        }
+        Ok(Self::summarise(name, file, map_yaw_deg, slots.into_iter().flatten().collect()))
+    }
 }
 
 /// The results as the paper's Table 1, with the extra rows, as aligned text.
@@ -224,9 +322,8 @@ pub fn draw_trajectories(map_path: &Path, result: &MapResult, out: &Path) -> Res
     let trajectories: Vec<sitl::render::Trajectory> = result
         .trials
         .iter()
-        .enumerate()
-        .map(|(i, t)| sitl::render::Trajectory {
-            trial: i as u32,
+        .map(|t| sitl::render::Trajectory {
+            trial: t.index as u32,
             points: t.path.clone(),
             collided: t.collision.is_some(),
         })

@@ -3,7 +3,8 @@
 //! - `train run [--config FILE] [--resume CHECKPOINT] [flags]`: trains, with live figures,
 //!   periodic evaluation, checkpoints, CSV logs and `curves.png`.
 //! - `train export CHECKPOINT -o models/d3qn.onnx`: writes the ONNX policy.
-//! - `train eval --model models/d3qn.onnx [--maps …] [--trials 20] [--seed S]`: the paper's Table 1.
+//! - `train eval --model models/d3qn.onnx [--maps …] [--trials 20] [--seed S]`: the paper's Table 1;
+//!   `--shard I/N` flies one share of the trials, `train eval-merge` joins the shares ([`shard`]).
 //! - `train bench`: env steps/s, updates/s, wall time per 100k env steps.
 
 use std::path::{Path, PathBuf};
@@ -23,6 +24,8 @@ use train::config::Config;
 use train::env::{Env, NavEnv};
 use train::net::{QNet, observations_tensor};
 use train::{checkpoint, d3qn, eval, onnx, plot, replay};
+
+mod shard;
 
 #[derive(Parser)]
 #[command(name = "train", about = "D3QN trainer, ONNX export and evaluation for depthnav")]
@@ -91,6 +94,21 @@ enum Command {
         /// training augmentation's four settings); default a clean camera.
         #[arg(long, value_delimiter = ',')]
         invalid: Option<Vec<f32>>,
+        /// Fly only shard I of N (0-based): the trials whose number, map-major (map k, trial t →
+        /// k × trials + t), is I modulo N, exactly as the whole evaluation flies them. Join the
+        /// shards' directories with `train eval-merge`.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<shard::Shard>,
+    },
+    /// Join the `eval.json` of every shard of one `train eval --shard I/N` split into the
+    /// `eval.json` and `table.md` the whole evaluation writes (no trajectory PNGs).
+    EvalMerge {
+        /// Where the merged files go; without it, the first directory given is the output.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The shards' `--out` directories (after the output, without `--out`).
+        #[arg(required = true, value_name = "DIR")]
+        dirs: Vec<PathBuf>,
     },
     /// Draw a run's `curves.png` from its CSV logs (also done at the end of `run`).
     Curves {
@@ -142,7 +160,7 @@ fn main() -> ExitCode {
         Command::Export { checkpoints, random_init, output, golden } => {
             export(&checkpoints, &random_init, &output, golden)
         }
-        Command::Eval { model, policy, maps, trials, seed, max_steps, out, invalid } => {
+        Command::Eval { model, policy, maps, trials, seed, max_steps, out, invalid, shard } => {
             match invalid.as_deref().map_or(Ok(InvalidPixels::default()), invalid_pixels) {
                 Ok(invalid) => evaluate(
                     model.as_deref(),
@@ -153,8 +171,17 @@ fn main() -> ExitCode {
                     max_steps,
                     &out,
                     invalid,
+                    shard,
                 ),
                 Err(e) => Err(e.into()),
+            }
+        }
+        Command::EvalMerge { out, mut dirs } => {
+            let out = out.unwrap_or_else(|| dirs.remove(0));
+            if dirs.is_empty() {
+                Err("eval-merge: no shard directories after the output".into())
+            } else {
+                shard::merge_dirs(&out, &dirs).map_err(Into::into)
             }
         }
         Command::Curves { run_dir } => {
@@ -355,6 +382,7 @@ fn evaluate(
     max_steps: usize,
     out: &Path,
     invalid: InvalidPixels,
+    shard: Option<shard::Shard>,
 ) -> Result<(), AnyError> {
     let (mut policy, label) = match model {
         Some(path) if !reactive => (
@@ -367,10 +395,16 @@ fn evaluate(
         ),
     };
     std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
+    if let Some(s) = shard {
+        println!("shard {s}: trials k × {trials} + t ≡ {} (mod {})", s.index, s.count);
+    }
     let started = Instant::now();
     let mut results = Vec::new();
-    for map in maps {
-        let r = eval::evaluate_map(&mut policy, map, trials, max_steps, seed, invalid)?;
+    for (k, map) in maps.iter().enumerate() {
+        let starts = eval::trial_starts(seed, trials)
+            .into_iter()
+            .filter(|t| shard.is_none_or(|s| s.flies(k, t.index, trials)));
+        let r = eval::fly_trials(&mut policy, map, starts, max_steps, invalid)?;
         // Named after the map (`room-7` for `room:7`), a name safe in any file system.
         let png = out.join(format!("{}.png", r.name));
         eval::draw_trajectories(map, &r, &png)?;
@@ -390,15 +424,12 @@ fn evaluate(
         }
         results.push(r);
     }
-    let table = eval::table(&results);
-    println!("\n{table}");
-    let json = serde_json::json!({
-        "model": label,
-        "trials": trials,
-        "seed": seed,
-        "max_steps": max_steps,
-        // As `--invalid` takes them: hole rate, blob, band, blank frame.
-        "invalid_pixels": if invalid.any() {
+    let report = shard::Report {
+        model: label,
+        trials,
+        seed,
+        max_steps,
+        invalid_pixels: if invalid.any() {
             format!(
                 "{},{},{},{}",
                 invalid.pixel_max, invalid.blob_prob, invalid.band_prob, invalid.blank_prob
@@ -406,13 +437,18 @@ fn evaluate(
         } else {
             "off".into()
         },
-        "wall_s": started.elapsed().as_secs_f64(),
-        "maps": results,
-    });
-    let path = out.join("eval.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&json)?)?;
-    std::fs::write(out.join("table.md"), &table)?;
-    println!("wrote {} in {:.1} s", path.display(), started.elapsed().as_secs_f64());
+        wall_s: started.elapsed().as_secs_f64(),
+        wall_s_note: None,
+        shard,
+        maps: results,
+    };
+    let table = shard::write(&report, out)?;
+    println!("\n{table}");
+    println!(
+        "wrote {} in {:.1} s",
+        out.join("eval.json").display(),
+        started.elapsed().as_secs_f64()
+    );
     Ok(())
 }
 
