@@ -4,7 +4,8 @@
 # fixed seed, through `train eval`; prints one table: a row per candidate, completed/total trials
 # per family and over all rooms, mean steps per trial, the share of steps flown at 0.8 m/s, and
 # how long the evaluation took. A candidate is an ONNX model (flown through tract, as the
-# companion) or `--policy reactive`, the classical baseline. Results: runs/suite/NAME/.
+# companion), `--policy reactive`, the classical baseline, or `--policy oracle`, the privileged
+# planner that teaches (it sees the map). Results: runs/suite/NAME/.
 #
 #   scripts/suite.sh --policy reactive models/d3qn.onnx
 #   TRIALS=20 SEED=13 scripts/suite.sh runs/NAME/model.onnx
@@ -36,8 +37,8 @@ candidates=()
 while (( $# > 0 )); do
   case $1 in
     --policy)
-      [[ ${2:-} == reactive ]] || { echo "suite.sh: --policy takes reactive" >&2; exit 2; }
-      candidates+=(--policy=reactive)
+      [[ ${2:-} == reactive || ${2:-} == oracle ]] || { echo "suite.sh: --policy takes reactive or oracle" >&2; exit 2; }
+      candidates+=("--policy=$2")
       shift 2
       ;;
     *)
@@ -47,13 +48,13 @@ while (( $# > 0 )); do
       ;;
   esac
 done
-(( ${#candidates[@]} > 0 )) || { echo "usage: scripts/suite.sh [--policy reactive | MODEL.onnx ...]" >&2; exit 2; }
+(( ${#candidates[@]} > 0 )) || { echo "usage: scripts/suite.sh [--policy reactive|oracle | MODEL.onnx ...]" >&2; exit 2; }
 
 results=()
 for candidate in "${candidates[@]}"; do
-  if [[ $candidate == --policy=reactive ]]; then
-    name=reactive
-    what=(--policy reactive)
+  if [[ $candidate == --policy=* ]]; then
+    name=${candidate#--policy=}
+    what=(--policy "$name")
   else
     # models/d3qn.onnx → models-d3qn, runs/A/model.onnx → runs-A-model.
     name=${candidate%.onnx}

@@ -24,11 +24,6 @@ impl Pacer {
         }
     }
 
-    /// The decision period, µs.
-    pub fn period_us(&self) -> u64 {
-        self.period_us
-    }
-
     /// Forgets the grid: the next frame is a decision frame (after a hold or a gap).
     pub fn reset(&mut self) {
         self.next_us = None;

@@ -11,6 +11,26 @@ use sitl::sensors::InvalidPixels;
 use crate::env::TaskConfig;
 use crate::net::NetShape;
 
+/// Who teaches a DQfD run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Teacher {
+    /// The classical baseline (`train::reactive`), from the depth the learner sees.
+    #[default]
+    Reactive,
+    /// The privileged planner (`train::oracle`), from the map and the true state.
+    Oracle,
+}
+
+impl std::fmt::Display for Teacher {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Reactive => "reactive",
+            Self::Oracle => "oracle",
+        })
+    }
+}
+
 /// The D3QN training run.
 #[derive(Debug, Clone, PartialEq, clap::Args, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -157,6 +177,15 @@ pub struct Config {
     /// Weight of the large-margin term against the TD loss (DQfD's λ₂).
     #[arg(long, default_value_t = Config::default().demo_margin_weight)]
     pub demo_margin_weight: f32,
+    /// Who flies the demonstrations: `reactive`, the classical baseline with `demo_expert`'s
+    /// constants, or `oracle`, the privileged planner that sees the map (`train::oracle`).
+    #[arg(long, value_enum, default_value_t = Config::default().teacher)]
+    pub teacher: Teacher,
+    /// The teacher also labels every step the learner flies itself (DAgger's labels), and the
+    /// large-margin term applies to those rows too: the learner is taught in the states its own
+    /// mistakes lead to, not only in the teacher's.
+    #[arg(long, default_value_t = Config::default().label_own_steps)]
+    pub label_own_steps: bool,
     /// Gradient updates on the demonstrations alone before the first environment step (DQfD's
     /// pre-training).
     #[arg(long, default_value_t = Config::default().pretrain_updates)]
@@ -217,6 +246,8 @@ impl Default for Config {
             demo_margin: 0.8,
             demo_margin_weight: 1.0,
             pretrain_updates: 0,
+            teacher: Teacher::Reactive,
+            label_own_steps: false,
             keep_snapshots: false,
         }
     }
@@ -344,6 +375,9 @@ impl Config {
         }
         if crate::reactive::ReactiveParams::from_slice(&self.demo_expert).is_none() {
             return bad("demo_expert must be five numbers (train::reactive::ReactiveParams)");
+        }
+        if self.label_own_steps && self.teacher != Teacher::Oracle {
+            return bad("label_own_steps needs teacher = \"oracle\"");
         }
         if self.pretrain_updates > 0 && self.demo_episodes == 0 {
             return bad("pretrain_updates needs demonstrations (demo_episodes > 0)");

@@ -27,19 +27,20 @@ use burn::optim::{
     AdamConfig, GradientsParams, ModuleOptimizer, grad_clipping::GradientClippingConfig,
 };
 use burn::tensor::{Device, Int, Tensor, TensorData};
-use depthnav_contract::NUM_ACTIONS;
 use depthnav_contract::action::argmax;
+use depthnav_contract::{NUM_ACTIONS, ObservationSpec};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::checkpoint::{self, CheckpointError, RunState};
-use crate::config::Config;
+use crate::config::{Config, Teacher};
 use crate::env::Env;
 use crate::net::{NetShape, QNet, observations_tensor};
+use crate::oracle::Oracle;
 use crate::reactive::{Reactive, ReactiveParams};
-use crate::replay::{Batch, NStepQueue, ReplayBuffer};
+use crate::replay::{Batch, NO_LABEL, NStepQueue, ReplayBuffer};
 
 /// Mixed into the seed of the demonstrations, so a resumed run flies the same ones.
 const DEMO_SEED: u64 = 0xDE40;
@@ -171,12 +172,44 @@ pub fn evaluate<E: Env>(
     points
 }
 
-/// The reactive baseline's flights for DQfD: `config.demo_episodes` episodes in `envs` (the
-/// training worlds, taken in turn), as n-step transitions like the agent's. Returns the buffer
-/// and the share of episodes that reached the step limit.
+/// The teacher of a DQfD run, as it was when the run began.
+pub enum Tutor {
+    /// The reactive baseline with the run's `demo_expert` constants.
+    Reactive(Reactive),
+    /// The privileged planner.
+    Oracle(Oracle),
+}
+
+impl Tutor {
+    /// The run's teacher.
+    pub fn of(config: &Config) -> Self {
+        match config.teacher {
+            Teacher::Reactive => {
+                let params =
+                    ReactiveParams::from_slice(&config.demo_expert).expect("validated config");
+                Self::Reactive(Reactive::with_params(ObservationSpec::DEFAULT, params))
+            }
+            Teacher::Oracle => Self::Oracle(Oracle::default()),
+        }
+    }
+
+    /// The teacher's action in `env`, whose observation is `obs`.
+    pub fn action<E: Env>(&self, env: &mut E, obs: &[f32]) -> usize {
+        let scores = match self {
+            Self::Reactive(r) => r.scores(obs),
+            Self::Oracle(o) => {
+                env.oracle_scores(o).expect("the oracle teaches in the simulator (NavEnv) only")
+            }
+        };
+        argmax(&scores).unwrap_or(0)
+    }
+}
+
+/// The teacher's flights for DQfD: `config.demo_episodes` episodes in `envs` (the training
+/// worlds, taken in turn), as n-step transitions like the agent's, each labelled with its own
+/// action. Returns the buffer and the share of episodes that reached the step limit.
 pub fn collect_demonstrations<E: Env>(envs: &mut [E], config: &Config) -> (ReplayBuffer, f32) {
-    let params = ReactiveParams::from_slice(&config.demo_expert).expect("validated config");
-    let expert = Reactive::with_params(depthnav_contract::ObservationSpec::DEFAULT, params);
+    let tutor = Tutor::of(config);
     let obs_len = envs[0].observation_len();
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ DEMO_SEED);
     let mut demos = ReplayBuffer::new((config.demo_episodes * config.max_steps).max(1), obs_len);
@@ -187,9 +220,18 @@ pub fn collect_demonstrations<E: Env>(envs: &mut [E], config: &Config) -> (Repla
         let env = &mut envs[episode % envs.len()];
         env.reset(&mut rng, &mut obs);
         loop {
-            let action = argmax(&expert.scores(&obs)).unwrap_or(0);
+            let action = tutor.action(env, &obs);
             let out = env.step(action, &mut next);
-            queue.push(&mut demos, &obs, action, out.reward, &next, out.terminated, out.truncated);
+            queue.push_labelled(
+                &mut demos,
+                &obs,
+                action,
+                Some(action),
+                out.reward,
+                &next,
+                out.terminated,
+                out.truncated,
+            );
             std::mem::swap(&mut obs, &mut next);
             if out.terminated || out.truncated {
                 successes += out.truncated as usize;
@@ -217,7 +259,6 @@ fn sample_batch(
         _ => 0,
     };
     replay.sample_into(rng, batch, k..batch.size);
-    batch.demo_rows = k;
 }
 
 /// Trains a policy on `envs` (as many as `config.num_envs`), evaluating on `eval_envs` (one per
@@ -271,8 +312,9 @@ pub fn train<E: Env>(
         let clock = Instant::now();
         let (demos, success) = collect_demonstrations(&mut envs, config);
         println!(
-            "demonstrations: {} episodes of the reactive baseline, {} transitions, {:.0}% complete, {:.1} s",
+            "demonstrations: {} episodes of the {} teacher, {} transitions, {:.0}% complete, {:.1} s",
             config.demo_episodes,
+            config.teacher,
             demos.len(),
             100.0 * success,
             clock.elapsed().as_secs_f32()
@@ -281,6 +323,7 @@ pub fn train<E: Env>(
     } else {
         None
     };
+    let tutor = config.label_own_steps.then(|| Tutor::of(config));
     let mut n_step: Vec<NStepQueue> =
         (0..envs.len()).map(|_| NStepQueue::new(config.n_step, config.gamma)).collect();
     let mut logs = Logs {
@@ -303,7 +346,6 @@ pub fn train<E: Env>(
         let target_every = (config.target_network_frequency / config.train_frequency).max(1);
         for u in 0..config.pretrain_updates {
             demos.sample(&mut rng, &mut batch);
-            batch.demo_rows = batch.size;
             let (loss, mean_q);
             (online, loss, mean_q) = update(
                 online,
@@ -382,12 +424,15 @@ pub fn train<E: Env>(
         // TRY NOT TO MODIFY: step the worlds, record transitions and finished episodes
         for (i, env) in envs.iter_mut().enumerate() {
             let range = i * obs_len..(i + 1) * obs_len;
+            // DAgger: the teacher says what it would do where the learner's own flight went.
+            let label = tutor.as_ref().map(|t| t.action(env, &obs[range.clone()]));
             let out = env.step(actions[i], &mut next_obs[range.clone()]);
             // A truncated transition keeps its real next observation: it bootstraps.
-            n_step[i].push(
+            n_step[i].push_labelled(
                 &mut replay,
                 &obs[range.clone()],
                 actions[i],
+                label,
                 out.reward,
                 &next_obs[range.clone()],
                 out.terminated,
@@ -594,18 +639,26 @@ pub fn update(
     let q_sa = q_all.clone().gather(1, actions);
     let y = Tensor::<2>::from_data(TensorData::new(y, [b, 1]), ad_device);
     let mut loss = huber.forward(q_sa.clone(), y, Reduction::Mean);
-    // DQfD's large-margin term on the demonstrated rows.
-    let k = batch.demo_rows;
-    if k > 0 && config.demo_margin_weight > 0.0 {
-        let margins: Vec<f32> = batch.actions[..k]
+    // DQfD's large-margin term on the rows the teacher labelled (its demonstrations, and with
+    // `label_own_steps` the learner's own steps): the teacher's action leads by the margin.
+    let labelled = batch.labels.iter().filter(|&&l| l != NO_LABEL).count();
+    if labelled > 0 && config.demo_margin_weight > 0.0 {
+        let margins: Vec<f32> = batch
+            .labels
             .iter()
-            .flat_map(|&a| {
-                (0..NUM_ACTIONS as i64).map(move |i| if i == a { 0.0 } else { config.demo_margin })
+            .flat_map(|&l| {
+                (0..NUM_ACTIONS as i64)
+                    .map(move |i| if l == NO_LABEL || i == l { 0.0 } else { config.demo_margin })
             })
             .collect();
-        let margins = Tensor::<2>::from_data(TensorData::new(margins, [k, NUM_ACTIONS]), ad_device);
-        let best_other = (q_all.narrow(0, 0, k) + margins).max_dim(1);
-        let margin_loss = (best_other - q_sa.clone().narrow(0, 0, k)).mean();
+        let margins = Tensor::<2>::from_data(TensorData::new(margins, [b, NUM_ACTIONS]), ad_device);
+        let mask: Vec<f32> = batch.labels.iter().map(|&l| (l != NO_LABEL) as u8 as f32).collect();
+        let mask = Tensor::<2>::from_data(TensorData::new(mask, [b, 1]), ad_device);
+        let labels: Vec<i64> = batch.labels.iter().map(|&l| l.max(0)).collect();
+        let labels = Tensor::<2, Int>::from_data(TensorData::new(labels, [b, 1]), ad_device);
+        let q_teacher = q_all.clone().gather(1, labels);
+        let best_other = (q_all + margins).max_dim(1);
+        let margin_loss = ((best_other - q_teacher) * mask).sum().div_scalar(labelled as f32);
         loss = loss + margin_loss.mul_scalar(config.demo_margin_weight);
     }
     let mean_q = q_sa.inner().mean().into_scalar_f32();

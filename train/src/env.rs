@@ -10,6 +10,7 @@
 use std::path::Path;
 use std::sync::Arc;
 
+use crate::oracle::{ClearanceField, Oracle};
 use depthnav_contract::{
     ACTIONS, Action, FrameStack, NUM_ACTIONS, ObservationSpec, POLICY_PERIOD_S,
 };
@@ -66,6 +67,11 @@ pub trait Env {
     fn step(&mut self, action: usize, obs: &mut [f32]) -> StepOutcome;
     /// Figures of the episode so far.
     fn stats(&self) -> &EpisodeStats;
+    /// The privileged teacher's scores for the vehicle as it is now ([`crate::oracle`]); `None`
+    /// where the environment has no map to plan on (a fake in tests).
+    fn oracle_scores(&mut self, _oracle: &Oracle) -> Option<[f32; NUM_ACTIONS]> {
+        None
+    }
 }
 
 /// Reward and episode settings (the paper's values by default).
@@ -200,6 +206,8 @@ pub struct NavEnv {
     last_xy: [f32; 2],
     /// Horizontal positions of the current episode, when recording (eval plots).
     trajectory: Option<Vec<[f32; 2]>>,
+    /// The privileged teacher's clearance field and the world it was built for.
+    clearance: Option<(Arc<World>, ClearanceField)>,
 }
 
 impl NavEnv {
@@ -234,6 +242,7 @@ impl NavEnv {
             altitude_m,
             last_xy: [0.0; 2],
             trajectory: None,
+            clearance: None,
         })
     }
 
@@ -250,6 +259,11 @@ impl NavEnv {
     /// The world this environment flies in.
     pub fn world(&self) -> &Arc<World> {
         &self.world
+    }
+
+    /// The vehicle's true state.
+    pub fn sim_state(&self) -> &sitl::vehicle::VehicleState {
+        self.sim.state()
     }
 
     /// Starts an episode at `position_xy` with heading `yaw_rad` (ENU, CCW from east).
@@ -385,6 +399,19 @@ impl Env for NavEnv {
 
     fn stats(&self) -> &EpisodeStats {
         &self.stats
+    }
+
+    /// The privileged teacher's scores for the vehicle as it is now ([`crate::oracle`]); the
+    /// world's clearance field is built on the first call in each world.
+    fn oracle_scores(&mut self, oracle: &Oracle) -> Option<[f32; NUM_ACTIONS]> {
+        let fresh = self.clearance.as_ref().is_some_and(|(w, _)| Arc::ptr_eq(w, &self.world));
+        if !fresh {
+            let field =
+                ClearanceField::new(&self.world, self.altitude_m, self.sim.config().body_radius_m);
+            self.clearance = Some((self.world.clone(), field));
+        }
+        let (_, field) = self.clearance.as_ref().expect("built above");
+        Some(oracle.scores(field, self.sim.state()))
     }
 }
 

@@ -96,6 +96,9 @@ pub enum EvalPolicy {
     Onnx(QNetwork),
     /// The reactive rule ([`crate::reactive`]).
     Reactive(crate::reactive::Reactive),
+    /// The privileged planner ([`crate::oracle`]): it reads the map and the true state, not the
+    /// observation.
+    Oracle(crate::oracle::Oracle),
 }
 
 impl EvalPolicy {
@@ -103,13 +106,15 @@ impl EvalPolicy {
         match self {
             Self::Onnx(p) => p.spec(),
             Self::Reactive(r) => r.spec(),
+            Self::Oracle(_) => &ObservationSpec::DEFAULT,
         }
     }
 
-    fn q_values(&mut self, obs: &[f32]) -> Result<[f32; NUM_ACTIONS], EvalError> {
+    fn q_values(&mut self, obs: &[f32], env: &mut NavEnv) -> Result<[f32; NUM_ACTIONS], EvalError> {
         match self {
             Self::Onnx(p) => Ok(p.q_values(obs)?),
             Self::Reactive(r) => Ok(r.scores(obs)),
+            Self::Oracle(o) => Ok(env.oracle_scores(o).expect("a NavEnv plans on its map")),
         }
     }
 }
@@ -175,7 +180,7 @@ pub fn fly_trials(
     for TrialStart { index, heading_rad: heading, sim_seed } in starts {
         env.reset_at(spawn, heading, sim_seed, &mut obs);
         loop {
-            let q = policy.q_values(&obs)?;
+            let q = policy.q_values(&obs, &mut env)?;
             let action = argmax(&q).ok_or(EvalError::NoAction)?;
             let out = env.step(action, &mut obs);
             if out.terminated || out.truncated {

@@ -11,6 +11,7 @@
 //! - [`onnx`]: writing the policy as ONNX (run by [`depthnav_policy::QNetwork`], as on the drone).
 //! - [`eval`]: the paper's Table 1 on our maps, through the ONNX model (or the baseline).
 //! - [`reactive`]: the classical baseline, a hand-written reactive rule.
+//! - [`oracle`]: a privileged planner (sees the map), the teacher and the ceiling.
 //! - [`plot`]: training curves and their CSV.
 #![warn(missing_docs)]
 
@@ -21,6 +22,7 @@ pub mod env;
 pub mod eval;
 pub mod net;
 pub mod onnx;
+pub mod oracle;
 pub mod plot;
 pub mod reactive;
 pub mod replay;

@@ -72,8 +72,9 @@ enum Command {
         /// The ONNX model.
         #[arg(long, required_unless_present = "policy")]
         model: Option<PathBuf>,
-        /// Fly a built-in policy instead of a model: `reactive`, the classical baseline.
-        #[arg(long, conflicts_with = "model", value_parser = ["reactive"])]
+        /// Fly a built-in policy instead of a model: `reactive`, the classical baseline, or
+        /// `oracle`, the privileged planner that sees the map (a teacher, not flyable).
+        #[arg(long, conflicts_with = "model", value_parser = ["reactive", "oracle"])]
         policy: Option<String>,
         /// Maps, comma-separated.
         #[arg(long, value_delimiter = ',', default_values = ["maps/train.toml", "maps/map_a.toml", "maps/map_b.toml", "maps/map_c.toml"])]
@@ -164,7 +165,7 @@ fn main() -> ExitCode {
             match invalid.as_deref().map_or(Ok(InvalidPixels::default()), invalid_pixels) {
                 Ok(invalid) => evaluate(
                     model.as_deref(),
-                    policy.is_some(),
+                    policy.as_deref(),
                     &maps,
                     trials,
                     seed,
@@ -375,7 +376,7 @@ fn export(
 #[allow(clippy::too_many_arguments)]
 fn evaluate(
     model: Option<&Path>,
-    reactive: bool,
+    builtin: Option<&str>,
     maps: &[PathBuf],
     trials: usize,
     seed: u64,
@@ -384,14 +385,17 @@ fn evaluate(
     invalid: InvalidPixels,
     shard: Option<shard::Shard>,
 ) -> Result<(), AnyError> {
-    let (mut policy, label) = match model {
-        Some(path) if !reactive => (
-            eval::EvalPolicy::Onnx(QNetwork::load(path, &ObservationSpec::DEFAULT)?),
-            path.display().to_string(),
-        ),
-        _ => (
+    let (mut policy, label) = match (builtin, model) {
+        (Some("oracle"), _) => {
+            (eval::EvalPolicy::Oracle(train::oracle::Oracle::default()), "oracle".to_string())
+        }
+        (Some(_), _) | (None, None) => (
             eval::EvalPolicy::Reactive(train::reactive::Reactive::new(ObservationSpec::DEFAULT)),
             "reactive".to_string(),
+        ),
+        (None, Some(path)) => (
+            eval::EvalPolicy::Onnx(QNetwork::load(path, &ObservationSpec::DEFAULT)?),
+            path.display().to_string(),
         ),
     };
     std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;

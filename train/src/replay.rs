@@ -25,8 +25,9 @@ pub struct Batch {
     /// `[size]` discount of the bootstrapped value: `γ^m` after `m` steps, 0 where the episode
     /// terminated (collision). Truncation at the step limit is not termination: it bootstraps.
     pub discounts: Vec<f32>,
-    /// Rows `0..demo_rows` are demonstrations: the large-margin term applies to them only.
-    pub demo_rows: usize,
+    /// The teacher's action for each row, −1 where it gave none: the large-margin term applies
+    /// to labelled rows only (demonstrations are labelled with their own action).
+    pub labels: Vec<i64>,
 }
 
 impl Batch {
@@ -39,7 +40,7 @@ impl Batch {
             actions: vec![0; size],
             rewards: vec![0.0; size],
             discounts: vec![0.0; size],
-            demo_rows: 0,
+            labels: vec![NO_LABEL; size],
         }
     }
 }
@@ -54,9 +55,16 @@ pub struct ReplayBuffer {
     obs: Vec<u8>,
     next_obs: Vec<u8>,
     actions: Vec<u8>,
+    labels: Vec<u8>,
     rewards: Vec<f32>,
     discounts: Vec<f32>,
 }
+
+/// A row without a teacher's action.
+pub const NO_LABEL: i64 = -1;
+
+/// How an absent label is stored (actions are below 10).
+const NO_LABEL_BYTE: u8 = u8::MAX;
 
 fn encode(x: f32) -> u8 {
     (x.clamp(0.0, 1.0) * 255.0).round() as u8
@@ -81,6 +89,7 @@ impl ReplayBuffer {
             obs: vec![0; capacity * obs_len],
             next_obs: vec![0; capacity * obs_len],
             actions: vec![0; capacity],
+            labels: vec![NO_LABEL_BYTE; capacity],
             rewards: vec![0.0; capacity],
             discounts: vec![0.0; capacity],
         }
@@ -106,6 +115,20 @@ impl ReplayBuffer {
         next_obs: &[f32],
         discount: f32,
     ) {
+        self.push_labelled(obs, action, None, reward, next_obs, discount);
+    }
+
+    /// As [`ReplayBuffer::push`], with the teacher's action for `obs` (DQfD's demonstrations,
+    /// DAgger's labels of the learner's own states).
+    pub fn push_labelled(
+        &mut self,
+        obs: &[f32],
+        action: usize,
+        label: Option<usize>,
+        reward: f32,
+        next_obs: &[f32],
+        discount: f32,
+    ) {
         let n = self.obs_len;
         assert!(
             obs.len() == n && next_obs.len() == n,
@@ -119,6 +142,7 @@ impl ReplayBuffer {
             *dst = encode(x);
         }
         self.actions[i] = action as u8;
+        self.labels[i] = label.map_or(NO_LABEL_BYTE, |a| a as u8);
         self.rewards[i] = reward;
         self.discounts[i] = discount;
         self.next = (i + 1) % self.capacity;
@@ -152,6 +176,10 @@ impl ReplayBuffer {
                 *dst = decode(b);
             }
             batch.actions[k] = self.actions[i] as i64;
+            batch.labels[k] = match self.labels[i] {
+                NO_LABEL_BYTE => NO_LABEL,
+                a => a as i64,
+            };
             batch.rewards[k] = self.rewards[i];
             batch.discounts[k] = self.discounts[i];
         }
@@ -167,7 +195,7 @@ impl ReplayBuffer {
 pub struct NStepQueue {
     n: usize,
     gamma: f32,
-    pending: VecDeque<(Vec<f32>, usize, f32)>,
+    pending: VecDeque<(Vec<f32>, usize, Option<usize>, f32)>,
     spare: Vec<Vec<f32>>,
 }
 
@@ -192,20 +220,37 @@ impl NStepQueue {
         terminated: bool,
         truncated: bool,
     ) {
+        self.push_labelled(replay, obs, action, None, reward, next_obs, terminated, truncated);
+    }
+
+    /// As [`NStepQueue::push`], with the teacher's action for `obs` (see
+    /// [`ReplayBuffer::push_labelled`]); the label stays with its own observation.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push_labelled(
+        &mut self,
+        replay: &mut ReplayBuffer,
+        obs: &[f32],
+        action: usize,
+        label: Option<usize>,
+        reward: f32,
+        next_obs: &[f32],
+        terminated: bool,
+        truncated: bool,
+    ) {
         let mut copy = self.spare.pop().unwrap_or_default();
         copy.clear();
         copy.extend_from_slice(obs);
-        self.pending.push_back((copy, action, reward));
+        self.pending.push_back((copy, action, label, reward));
         let ended = terminated || truncated;
         while self.pending.len() == self.n || (ended && !self.pending.is_empty()) {
             let (mut ret, mut discount) = (0.0, 1.0);
-            for (_, _, r) in &self.pending {
+            for (_, _, _, r) in &self.pending {
                 ret += discount * r;
                 discount *= self.gamma;
             }
-            let (first_obs, first_action, _) = self.pending.pop_front().expect("not empty");
+            let (first_obs, first_action, label, _) = self.pending.pop_front().expect("not empty");
             let discount = if terminated { 0.0 } else { discount };
-            replay.push(&first_obs, first_action, ret, next_obs, discount);
+            replay.push_labelled(&first_obs, first_action, label, ret, next_obs, discount);
             self.spare.push(first_obs);
         }
     }
@@ -293,5 +338,23 @@ mod tests {
         assert_eq!(got.len(), 2);
         assert_eq!((got[0].1, got[0].2, got[0].4), (2, 3.0, 0.9));
         assert_eq!((got[1].1, got[1].2, got[1].4), (4, -10.0, 0.0));
+    }
+
+    #[test]
+    fn labels_stay_with_their_observation_through_n_step_and_sampling() {
+        let mut buf = ReplayBuffer::new(8, 1);
+        let mut q = NStepQueue::new(2, 0.9);
+        for t in 0..4usize {
+            let label = (t % 2 == 0).then_some(9 - t);
+            let obs = [t as f32 / 10.0];
+            q.push_labelled(&mut buf, &obs, t, label, 1.0, &[0.5], false, t == 3);
+        }
+        let mut batch = Batch::new(64, 1);
+        buf.sample(&mut ChaCha8Rng::seed_from_u64(2), &mut batch);
+        for k in 0..64 {
+            let t = (batch.obs[k] * 10.0).round() as i64;
+            assert_eq!(batch.actions[k], t);
+            assert_eq!(batch.labels[k], if t % 2 == 0 { 9 - t } else { NO_LABEL }, "row {t}");
+        }
     }
 }

@@ -163,12 +163,13 @@ fn a_damaged_checkpoint_is_a_clear_error() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// DQfD's large-margin term: on demonstrated rows the loss is the TD loss plus
+/// DQfD's large-margin term: on rows the teacher labelled the loss is the TD loss plus
 /// `λ · mean(max_a [Q(s, a) + m·(a ≠ a_E)] − Q(s, a_E))`, computed here by hand from the network's
-/// Q-values; without demonstrated rows it is the TD loss alone; and updates on demonstrations
-/// alone put the demonstrated action on top by about the margin.
+/// Q-values; without labelled rows it is the TD loss alone; and updates on labelled rows put the
+/// teacher's action on top by about the margin. The rows here took another action than the
+/// teacher's (a learner's own step, labelled as DAgger does): the term follows the label.
 #[test]
-fn the_large_margin_term_teaches_the_demonstrated_action() {
+fn the_large_margin_term_teaches_the_teachers_action() {
     use burn::module::Module;
     use burn::nn::loss::HuberLossConfig;
     use burn::optim::{AdamConfig, ModuleOptimizer};
@@ -194,7 +195,7 @@ fn the_large_margin_term_teaches_the_demonstrated_action() {
     let mut batch = Batch::new(8, n);
     batch.obs.fill(0.5);
     batch.next_obs.fill(0.5);
-    batch.actions.fill(4);
+    batch.actions.fill(2);
     batch.discounts.fill(0.0);
     let q_of = |net: &QNet| -> Vec<f32> {
         net.forward(observations_tensor(&batch.obs[..n], 1, &shape, &device))
@@ -224,7 +225,7 @@ fn the_large_margin_term_teaches_the_demonstrated_action() {
         &ad_device,
     )
     .1;
-    batch.demo_rows = batch.size;
+    batch.labels.fill(4);
     let (mut online, with_margin, _) = d3qn::update(
         online, &target, opt_demo, &batch, &config, &huber, &shape, &device, &ad_device,
     );

@@ -86,12 +86,11 @@ fn the_reward_follows_the_lidar_on_the_simulator() {
     for r in &rewards[..rewards.len() - 1] {
         assert!((r.abs() - 0.8).abs() < 1e-6, "reward {r}");
     }
-    let last = *rewards.last().unwrap();
-    if env.stats().collision.is_some() {
-        assert_eq!(last, -10.0);
-        assert!(
-            rewards.iter().any(|&r| r < 0.0 && r > -1.0),
-            "no turning-zone reward before the crash"
-        );
-    }
+    // Straight on for 500 steps (80 m) in a closed room always ends in something.
+    assert!(env.stats().collision.is_some(), "flying straight on never hit anything");
+    assert_eq!(*rewards.last().unwrap(), -10.0);
+    assert!(
+        rewards.iter().any(|&r| r < 0.0 && r > -1.0),
+        "no turning-zone reward before the crash"
+    );
 }

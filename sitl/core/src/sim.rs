@@ -289,9 +289,4 @@ impl Simulator {
     pub fn lidar_scan(&self) -> &[f32] {
         &self.lidar_ranges
     }
-
-    /// The depth camera, for renders outside the stepping loop (a body-fixed camera, tests).
-    pub fn camera_mut(&mut self) -> &mut DepthCamera {
-        &mut self.camera
-    }
 }

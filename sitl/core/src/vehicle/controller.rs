@@ -14,7 +14,8 @@ use super::frame::{FrameParams, GRAVITY_MPS2};
 use super::gains::ControllerGains;
 use super::mixer::mix;
 use super::setpoint::{HorizontalSetpoint, Setpoint, VerticalSetpoint, YawSetpoint};
-use super::state::{VehicleState, wrap_angle};
+use super::state::VehicleState;
+use depthnav_contract::frames::wrap_pi;
 
 /// Farthest the heading target may run ahead of the actual heading, rad: stops it winding up when the
 /// yaw motors saturate or the vehicle sits on the floor.
@@ -149,13 +150,13 @@ impl Controller {
         let max_rate = gains.max_yaw_rate_rps.max(0.0);
         let rate = match yaw {
             YawSetpoint::Rate { rps } => rps,
-            YawSetpoint::Heading { rad } => gains.heading_p * wrap_angle(rad - self.heading_target),
+            YawSetpoint::Heading { rad } => gains.heading_p * wrap_pi(rad - self.heading_target),
         }
         .clamp(-max_rate, max_rate);
-        let target = wrap_angle(self.heading_target + rate * dt);
-        let lead = wrap_angle(target - heading);
+        let target = wrap_pi(self.heading_target + rate * dt);
+        let lead = wrap_pi(target - heading);
         self.heading_target = if lead.abs() > MAX_HEADING_LEAD_RAD {
-            wrap_angle(heading + MAX_HEADING_LEAD_RAD.copysign(lead))
+            wrap_pi(heading + MAX_HEADING_LEAD_RAD.copysign(lead))
         } else {
             target
         };

@@ -46,10 +46,3 @@ pub(crate) fn heading_of(attitude: &UnitQuaternion<f32>) -> f32 {
     let yaw = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
     if yaw <= -std::f32::consts::PI { std::f32::consts::PI } else { yaw }
 }
-
-/// Wraps an angle, rad, into (−π, π].
-pub(crate) fn wrap_angle(angle: f32) -> f32 {
-    use std::f32::consts::{PI, TAU};
-    let r = angle.rem_euclid(TAU);
-    if r > PI { r - TAU } else { r }
-}
