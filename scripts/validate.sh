@@ -8,6 +8,7 @@
 #   scripts/validate.sh CHECKPOINT_DIR...        e.g. runs/NAME/snapshots/step-*
 #   scripts/validate.sh runs/A/snapshots/step-1700000+runs/B/snapshots/step-1725000
 #   ROOMS="2001 2002" TRIALS=20 SEED=11 scripts/validate.sh ...
+#   ROOMS="2001 hall:2001 offices:2001" scripts/validate.sh ...   # family rooms too (not the suite's seeds)
 #   INVALID=0.1,0.2,0.2,0.02 scripts/validate.sh ...   # with invalid pixels (train eval --invalid)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,7 +30,10 @@ if [[ -n ${INVALID:-} ]]; then
   suffix+="-invalid"
 fi
 maps="maps/train.toml"
-for r in $ROOMS; do maps+=",room:$r"; done
+# A number is a random room (room:N); FAMILY:SEED is a layout family's room (e.g. hall:2001).
+for r in $ROOMS; do
+  if [[ $r == *:* ]]; then maps+=",$r"; else maps+=",room:$r"; fi
+done
 printf '%-48s %9s %12s %11s\n' candidate train rooms "room steps"
 for candidate in "$@"; do
   IFS=+ read -r -a members <<< "$candidate"

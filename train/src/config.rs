@@ -10,6 +10,7 @@ use sitl::sensors::InvalidPixels;
 
 use crate::env::TaskConfig;
 use crate::net::NetShape;
+use crate::oracle::OracleParams;
 
 /// Who teaches a DQfD run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize, Deserialize)]
@@ -194,6 +195,10 @@ pub struct Config {
     /// (`snapshots/step-N`), to validate candidates afterwards on maps of one's choosing.
     #[arg(long, default_value_t = Config::default().keep_snapshots)]
     pub keep_snapshots: bool,
+    /// The planner's constants when `teacher = "oracle"` (a TOML table `[oracle]`; any field left
+    /// out keeps `train::oracle::OracleParams::DEFAULT`).
+    #[arg(skip = OracleParams::DEFAULT)]
+    pub oracle: OracleParams,
 }
 
 impl Default for Config {
@@ -248,6 +253,7 @@ impl Default for Config {
             pretrain_updates: 0,
             teacher: Teacher::Reactive,
             label_own_steps: false,
+            oracle: OracleParams::DEFAULT,
             keep_snapshots: false,
         }
     }

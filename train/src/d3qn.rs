@@ -189,7 +189,7 @@ impl Tutor {
                     ReactiveParams::from_slice(&config.demo_expert).expect("validated config");
                 Self::Reactive(Reactive::with_params(ObservationSpec::DEFAULT, params))
             }
-            Teacher::Oracle => Self::Oracle(Oracle::default()),
+            Teacher::Oracle => Self::Oracle(Oracle::new(config.oracle)),
         }
     }
 

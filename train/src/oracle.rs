@@ -23,7 +23,8 @@ use sitl::world::World;
 const SUBSTEPS: usize = 2;
 
 /// The planner's constants.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct OracleParams {
     /// Policy steps looked ahead.
     pub horizon_steps: usize,
@@ -50,6 +51,12 @@ pub struct OracleParams {
     pub velocity_tau_s: f32,
     /// Time constant of the yaw-rate response, s.
     pub yaw_rate_tau_s: f32,
+}
+
+impl Default for OracleParams {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
 }
 
 impl OracleParams {
