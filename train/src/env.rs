@@ -261,11 +261,6 @@ impl NavEnv {
         &self.world
     }
 
-    /// The vehicle's true state.
-    pub fn sim_state(&self) -> &sitl::vehicle::VehicleState {
-        self.sim.state()
-    }
-
     /// Starts an episode at `position_xy` with heading `yaw_rad` (ENU, CCW from east).
     pub fn reset_at(
         &mut self,

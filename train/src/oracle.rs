@@ -22,6 +22,9 @@ use sitl::world::World;
 /// Sub-steps per policy step for the clearance checks (0.1 s: 8 cm at the fast speed).
 const SUBSTEPS: usize = 2;
 
+/// The fast speed, m/s: a plan scores 1 a step flown at it.
+const FAST_MPS: f32 = ACTIONS[0].forward_mps;
+
 /// The planner's constants.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -81,6 +84,27 @@ impl OracleParams {
 #[derive(Debug, Clone)]
 pub struct Oracle {
     params: OracleParams,
+    lags: Lags,
+}
+
+/// One sub-step of the kinematic model: its length and the lags' factors over it, derived from
+/// the time constants once.
+#[derive(Debug, Clone, Copy)]
+struct Lags {
+    dt: f32,
+    alpha_v: f32,
+    alpha_w: f32,
+}
+
+impl Lags {
+    fn of(params: &OracleParams) -> Self {
+        let dt = POLICY_PERIOD_S / SUBSTEPS as f32;
+        Self {
+            dt,
+            alpha_v: 1.0 - (-dt / params.velocity_tau_s).exp(),
+            alpha_w: 1.0 - (-dt / params.yaw_rate_tau_s).exp(),
+        }
+    }
 }
 
 /// The planar state the planner predicts.
@@ -104,8 +128,8 @@ pub struct ClearanceField {
     samples: Vec<f32>,
 }
 
-/// Grid spacing of [`ClearanceField`], m: bilinear interpolation of a distance is within a few
-/// millimetres of it at this spacing, and the field is 1-Lipschitz in any case.
+/// Grid spacing of [`ClearanceField`], m: the distance is 1-Lipschitz, so its bilinear
+/// interpolation is within half a cell's diagonal (3.5 cm) of it, and far closer away from corners.
 const FIELD_CELL_M: f32 = 0.05;
 
 impl ClearanceField {
@@ -167,7 +191,7 @@ impl Default for Oracle {
 impl Oracle {
     /// A planner with `params`.
     pub fn new(params: OracleParams) -> Self {
-        Self { params }
+        Self { params, lags: Lags::of(&params) }
     }
 
     /// One score per action, in the order of `ACTIONS`, for a vehicle in `state` in the world of
@@ -196,13 +220,10 @@ impl Oracle {
         steps: usize,
     ) -> bool {
         let p = &self.params;
-        let dt = POLICY_PERIOD_S / SUBSTEPS as f32;
-        let (alpha_v, alpha_w) =
-            (1.0 - (-dt / p.velocity_tau_s).exp(), 1.0 - (-dt / p.yaw_rate_tau_s).exp());
         for _ in 0..steps {
             let mut nearest = f32::INFINITY;
             for _ in 0..SUBSTEPS {
-                run.state.advance(action, dt, alpha_v, alpha_w);
+                run.state.advance(action, &self.lags);
                 nearest = nearest.min(field.at(run.state.xy));
                 if nearest < p.safety_m {
                     // A crash later is less bad than a crash now: the planner brakes and turns
@@ -212,7 +233,7 @@ impl Oracle {
                 }
             }
             run.value += run.discount
-                * (action.forward_mps / 0.8
+                * (action.forward_mps / FAST_MPS
                     - p.turn_cost * action.yaw_rate_rps.abs()
                     - p.comfort_cost * (p.comfort_m - nearest).max(0.0));
             run.discount *= p.gamma;
@@ -261,8 +282,9 @@ struct Rollout {
 }
 
 impl Kinematic {
-    /// One sub-step of `dt` s toward `action` (the lags' factors `alpha_v`, `alpha_w`).
-    fn advance(&mut self, action: &Action, dt: f32, alpha_v: f32, alpha_w: f32) {
+    /// One sub-step toward `action`.
+    fn advance(&mut self, action: &Action, lags: &Lags) {
+        let Lags { dt, alpha_v, alpha_w } = *lags;
         let (sin, cos) = self.yaw.sin_cos();
         let command = [action.forward_mps * cos, action.forward_mps * sin];
         for (v, c) in self.velocity.iter_mut().zip(command) {
@@ -320,22 +342,17 @@ mod tests {
                 yaw: state.heading(),
                 yaw_rate: 0.0,
             };
-            let p = oracle.params;
-            let dt = POLICY_PERIOD_S / SUBSTEPS as f32;
-            let (alpha_v, alpha_w) =
-                (1.0 - (-dt / p.velocity_tau_s).exp(), 1.0 - (-dt / p.yaw_rate_tau_s).exp());
             let mut worst = 0.0f32;
-            for step in 0..p.horizon_steps {
+            for step in 0..oracle.params.horizon_steps {
                 let action = ACTIONS[if step < 3 { a } else { b }];
                 sim.set_setpoint(Setpoint::body(action.forward_mps, action.yaw_rate_rps, altitude));
                 sim.step(POLICY_PERIOD_S);
                 for _ in 0..SUBSTEPS {
-                    s.advance(&action, dt, alpha_v, alpha_w);
+                    s.advance(&action, &oracle.lags);
                 }
                 let truth = sim.state().position;
                 worst = worst.max((truth.x - s.xy[0]).hypot(truth.y - s.xy[1]));
             }
-            eprintln!("actions {a}, {b}: the model is {worst:.3} m off");
             assert!(worst < 0.25, "actions {a}, {b}: the model is {worst:.3} m off");
         }
     }
