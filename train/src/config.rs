@@ -57,6 +57,10 @@ pub struct Config {
     /// Adam learning rate.
     #[arg(long, default_value_t = Config::default().learning_rate)]
     pub learning_rate: f64,
+    /// Adam learning rate at `total_steps`, reached linearly from `learning_rate` (unset =
+    /// constant): late updates move the network less, so snapshots near the end swing less.
+    #[arg(long)]
+    pub learning_rate_end: Option<f64>,
     /// Transitions the replay buffer holds.
     #[arg(long, default_value_t = Config::default().buffer_size)]
     pub buffer_size: usize,
@@ -69,6 +73,14 @@ pub struct Config {
     /// Environment steps between copies of the online network into the target network.
     #[arg(long, default_value_t = Config::default().target_network_frequency)]
     pub target_network_frequency: usize,
+    /// Random-shift augmentation (DrQ) of every replayed observation: up to this many pixels in x
+    /// and y, edges repeated (0 = off).
+    #[arg(long, default_value_t = Config::default().shift_px)]
+    pub shift_px: usize,
+    /// Target network update rate: each target update moves it this share of the way to the
+    /// online network (1 = the hard copy of DQN; CleanRL's `tau`).
+    #[arg(long, default_value_t = Config::default().tau)]
+    pub tau: f32,
     /// Transitions per gradient update.
     #[arg(long, default_value_t = Config::default().batch_size)]
     pub batch_size: usize,
@@ -160,6 +172,10 @@ pub struct Config {
     /// Invalid-pixel augmentation: chance per frame that the whole frame is invalid.
     #[arg(long, default_value_t = Config::default().invalid_blank_prob)]
     pub invalid_blank_prob: f32,
+    /// Invalid-pixel augmentation: chance that an episode's camera draws invalid pixels at all;
+    /// the other episodes fly a clean camera (1 = every episode).
+    #[arg(long, default_value_t = Config::default().invalid_episode_prob)]
+    pub invalid_episode_prob: f32,
     /// Demonstrations (DQfD): episodes the reactive baseline (`train::reactive`) flies in the
     /// training worlds before learning, kept in their own buffer for the whole run (0 = none).
     #[arg(long, default_value_t = Config::default().demo_episodes)]
@@ -212,10 +228,13 @@ impl Default for Config {
             num_envs: 4,
             total_steps: 200_000,
             learning_rate: 2.5e-4,
+            learning_rate_end: None,
             buffer_size: 100_000,
             gamma: 0.99,
             n_step: 3,
             target_network_frequency: 2_000,
+            tau: 1.0,
+            shift_px: 0,
             batch_size: 64,
             start_e: 1.0,
             end_e: 0.02,
@@ -245,6 +264,7 @@ impl Default for Config {
             invalid_blob_prob: task.invalid.blob_prob,
             invalid_band_prob: task.invalid.band_prob,
             invalid_blank_prob: task.invalid.blank_prob,
+            invalid_episode_prob: task.invalid_episode_prob,
             demo_episodes: 0,
             demo_expert: crate::reactive::ReactiveParams::TUNED.to_vec(),
             demo_share: 0.25,
@@ -369,9 +389,12 @@ impl Config {
             self.invalid_blob_prob,
             self.invalid_band_prob,
             self.invalid_blank_prob,
+            self.invalid_episode_prob,
         ];
         if !invalid.iter().all(|p| (0.0..=1.0).contains(p)) {
-            return bad("invalid_pixel_max and invalid_{blob,band,blank}_prob must lie in [0, 1]");
+            return bad(
+                "invalid_pixel_max and invalid_{blob,band,blank,episode}_prob must lie in [0, 1]",
+            );
         }
         if !(0.0..=1.0).contains(&self.demo_share)
             || !(0.0..f32::INFINITY).contains(&self.demo_margin)
@@ -394,6 +417,12 @@ impl Config {
             || self.target_network_frequency == 0
         {
             return bad("learning_rate, max_steps and target_network_frequency must be positive");
+        }
+        if !(self.tau > 0.0 && self.tau <= 1.0) {
+            return bad("tau must lie in (0, 1]");
+        }
+        if self.learning_rate_end.is_some_and(|lr| lr.is_nan() || lr <= 0.0) {
+            return bad("learning_rate_end must be positive");
         }
         Ok(())
     }
@@ -418,6 +447,7 @@ impl Config {
                 band_prob: self.invalid_band_prob,
                 blank_prob: self.invalid_blank_prob,
             },
+            invalid_episode_prob: self.invalid_episode_prob,
         }
     }
 
@@ -425,6 +455,14 @@ impl Config {
     pub fn net_shape(&self) -> NetShape {
         let c = &self.conv_channels;
         NetShape::for_spec(&ObservationSpec::DEFAULT, [c[0], c[1], c[2]], self.hidden)
+    }
+
+    /// Adam learning rate after `step` environment steps: linear from `learning_rate` to
+    /// `learning_rate_end` over `total_steps`, then flat (constant when no end is set).
+    pub fn learning_rate_at(&self, step: usize) -> f64 {
+        let Some(end) = self.learning_rate_end else { return self.learning_rate };
+        let t = (step as f64 / self.total_steps.max(1) as f64).min(1.0);
+        self.learning_rate + t * (end - self.learning_rate)
     }
 
     /// Epsilon after `step` environment steps: linear from `start_e` to `end_e`, then flat.
@@ -468,6 +506,20 @@ mod tests {
         assert!((c.epsilon(250) - 0.55).abs() < 1e-6);
         assert!((c.epsilon(500) - 0.1).abs() < 1e-6);
         assert!((c.epsilon(900) - 0.1).abs() < 1e-6);
+    }
+
+    #[test]
+    fn learning_rate_is_constant_unless_it_has_an_end() {
+        let c = Config { total_steps: 1000, learning_rate: 1e-3, ..Config::default() };
+        assert_eq!(c.learning_rate_at(0), 1e-3);
+        assert_eq!(c.learning_rate_at(5000), 1e-3);
+        let c = Config { learning_rate_end: Some(1e-4), ..c };
+        assert_eq!(c.learning_rate_at(0), 1e-3);
+        assert!((c.learning_rate_at(500) - 5.5e-4).abs() < 1e-12);
+        assert!((c.learning_rate_at(2000) - 1e-4).abs() < 1e-12);
+        let back: Config = toml::from_str(&c.to_toml()).unwrap();
+        assert_eq!(back, c);
+        assert!(Config { learning_rate_end: Some(0.0), ..c }.validate().is_err());
     }
 
     #[test]

@@ -243,6 +243,12 @@ pub fn collect_demonstrations<E: Env>(envs: &mut [E], config: &Config) -> (Repla
 }
 
 /// Fills `batch`: `demo_share` of it from `demos` (when there are any), the rest from `replay`.
+/// The target network after one update: a copy of the online network (`tau` = 1, DQN's hard
+/// update) or a step of `tau` toward it (Polyak averaging).
+fn target_update(target: QNet, online: &QNet, tau: f32) -> QNet {
+    if tau >= 1.0 { online.clone() } else { target.blended_toward(online, tau) }
+}
+
 fn sample_batch(
     rng: &mut ChaCha8Rng,
     replay: &ReplayBuffer,
@@ -346,11 +352,13 @@ pub fn train<E: Env>(
         let target_every = (config.target_network_frequency / config.train_frequency).max(1);
         for u in 0..config.pretrain_updates {
             demos.sample(&mut rng, &mut batch);
+            batch.shift_randomly(&mut rng, shape.height, shape.width, config.shift_px);
             let (loss, mean_q);
             (online, loss, mean_q) = update(
                 online,
                 &target,
                 &mut optimizer,
+                config.learning_rate,
                 &batch,
                 config,
                 &huber,
@@ -360,7 +368,7 @@ pub fn train<E: Env>(
             );
             state.updates += 1;
             if (u + 1) % target_every == 0 {
-                target = online.valid();
+                target = target_update(target, &online.valid(), config.tau);
             }
             if state.updates % 100 == 0 {
                 let rate = state.updates as f32 / clock.elapsed().as_secs_f32();
@@ -474,11 +482,13 @@ pub fn train<E: Env>(
                 state.global_step / config.train_frequency - step_before / config.train_frequency;
             for _ in 0..due {
                 sample_batch(&mut rng, &replay, demos.as_ref(), config.demo_share, &mut batch);
+                batch.shift_randomly(&mut rng, shape.height, shape.width, config.shift_px);
                 let (loss, mean_q);
                 (online, loss, mean_q) = update(
                     online,
                     &target,
                     &mut optimizer,
+                    config.learning_rate_at(state.global_step),
                     &batch,
                     config,
                     &huber,
@@ -497,11 +507,11 @@ pub fn train<E: Env>(
                     .map_err(io(run_dir))?;
                 }
             }
-            // Hard target update, once per `target_network_frequency` steps.
+            // Target update, once per `target_network_frequency` steps (hard unless `tau` < 1).
             if state.global_step / config.target_network_frequency
                 != step_before / config.target_network_frequency
             {
-                target = online.valid();
+                target = target_update(target, &online.valid(), config.tau);
             }
         }
 
@@ -617,6 +627,7 @@ pub fn update(
     online: QNet,
     target: &QNet,
     optimizer: &mut ModuleOptimizer,
+    learning_rate: f64,
     batch: &Batch,
     config: &Config,
     huber: &burn::nn::loss::HuberLoss,
@@ -665,7 +676,7 @@ pub fn update(
     let loss_value = loss.clone().inner().into_scalar_f32();
 
     let grads = GradientsParams::from_grads(loss.backward(), &online);
-    let online = optimizer.step(config.learning_rate, online, grads);
+    let online = optimizer.step(learning_rate, online, grads);
     (online, loss_value, mean_q)
 }
 

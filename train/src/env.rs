@@ -101,9 +101,12 @@ pub struct TaskConfig {
     /// Chance that a random room is instead a room of a layout family
     /// ([`sitl::map::families`]: aisles, offices, crowds, …), the family drawn uniformly (0 = off).
     pub room_family_prob: f32,
-    /// Invalid pixels drawn into every depth frame (augmentation; off = the paper's clean camera).
+    /// Invalid pixels drawn into the depth frames (augmentation; off = the paper's clean camera).
     #[serde(skip)]
     pub invalid: InvalidPixels,
+    /// Chance that an episode's camera draws [`TaskConfig::invalid`] at all; the others fly a clean
+    /// camera, so clean frames stay in the training distribution (1 = every episode).
+    pub invalid_episode_prob: f32,
 }
 
 impl Default for TaskConfig {
@@ -120,6 +123,7 @@ impl Default for TaskConfig {
             room_kind_weights: RoomConfig::default().kind_weights,
             room_family_prob: 0.0,
             invalid: InvalidPixels::default(),
+            invalid_episode_prob: 1.0,
         }
     }
 }
@@ -353,6 +357,12 @@ impl Env for NavEnv {
         };
         let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
         let seed = rng.random::<u64>();
+        // Drawn only when some episodes are clean, so runs with every episode augmented replay.
+        if self.task.invalid.any() && self.task.invalid_episode_prob < 1.0 {
+            let augmented = rng.random::<f32>() < self.task.invalid_episode_prob;
+            self.sim.noise_mut().invalid =
+                if augmented { self.task.invalid } else { InvalidPixels::default() };
+        }
         self.reset_at(position, yaw, seed, obs);
     }
 

@@ -216,8 +216,14 @@ fn make_envs(config: &Config) -> Result<(Vec<NavEnv>, Vec<NavEnv>), AnyError> {
     let envs = (0..config.num_envs)
         .map(|i| NavEnv::new(world.clone(), config.task(), spec, config.seed + i as u64))
         .collect::<Result<Vec<_>, _>>()?;
-    let eval_task =
-        train::env::TaskConfig { random_spawn_prob: 0.0, room_prob: 0.0, ..config.task() };
+    // The periodic evaluation (and so `checkpoint_best`) flies the clean camera that maps a–c and
+    // the validation suite are reported with.
+    let eval_task = train::env::TaskConfig {
+        random_spawn_prob: 0.0,
+        room_prob: 0.0,
+        invalid: Default::default(),
+        ..config.task()
+    };
     let eval_envs = config
         .eval_maps
         .iter()
@@ -536,6 +542,7 @@ fn bench(
             online,
             &target,
             &mut optimizer,
+            config.learning_rate,
             &batch,
             &config,
             &huber,

@@ -4,7 +4,7 @@
 //! The same weights leave the trainer as plain arrays ([`NetWeights`]) for the ONNX export, where the
 //! dueling combination, being linear in the hidden layer, is folded into one output layer.
 
-use burn::module::Module;
+use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{Linear, LinearConfig, PaddingConfig2d};
 use burn::tensor::activation::relu;
@@ -137,6 +137,37 @@ impl QNet {
         value + advantage - mean_advantage
     }
 
+    /// Polyak averaging, parameter by parameter: `tau · source + (1 − tau) · self` (the soft target
+    /// update; `tau = 1` is a copy of `source`).
+    pub fn blended_toward(self, source: &QNet, tau: f32) -> QNet {
+        /// Every float parameter's values, in visiting order.
+        struct Collect(Vec<TensorData>);
+        impl ModuleVisitor for Collect {
+            fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+                self.0.push(param.val().into_data());
+            }
+        }
+        /// Blends each parameter with the source's in the same position (same type, same order).
+        struct Blend {
+            tau: f32,
+            source: std::vec::IntoIter<TensorData>,
+        }
+        impl ModuleMapper for Blend {
+            fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+                let source =
+                    self.source.next().expect("networks of one type have the same parameters");
+                let tau = self.tau;
+                param.map(|t| {
+                    let source = Tensor::<D>::from_data(source, &t.device());
+                    t.mul_scalar(1.0 - tau) + source.mul_scalar(tau)
+                })
+            }
+        }
+        let mut values = Collect(Vec::new());
+        source.visit(&mut values);
+        self.map(&mut Blend { tau, source: values.0.into_iter() })
+    }
+
     /// The weights as plain arrays, in ONNX layouts.
     pub fn weights(&self, shape: &NetShape) -> NetWeights {
         let flat = |t: Tensor<1>| t.into_data().try_to_vec::<f32>().expect("f32 parameters");
@@ -215,4 +246,31 @@ impl NetWeights {
 pub fn observations_tensor(obs: &[f32], n: usize, shape: &NetShape, device: &Device) -> Tensor<4> {
     let dims = [n, shape.in_channels, shape.height, shape.width];
     Tensor::from_data(TensorData::new(obs.to_vec(), dims), device)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_blend_moves_each_parameter_by_tau_toward_the_source() {
+        let device = Device::default();
+        let shape = NetShape::for_spec(&ObservationSpec::DEFAULT, [4, 4, 4], 8);
+        let (a, b) = (QNet::new(&shape, &device), QNet::new(&shape, &device));
+        let (wa, wb) = (a.weights(&shape), b.weights(&shape));
+        let blended = a.blended_toward(&b, 0.25).weights(&shape);
+        let pairs = [
+            (&blended.hidden.weight, &wa.hidden.weight, &wb.hidden.weight),
+            (&blended.convs[0].weight, &wa.convs[0].weight, &wb.convs[0].weight),
+            (&blended.advantage.bias, &wa.advantage.bias, &wb.advantage.bias),
+        ];
+        for (mixed, from, to) in pairs {
+            assert_ne!(from, to, "two fresh networks differ");
+            for ((m, f), t) in mixed.iter().zip(from).zip(to) {
+                assert!((m - (0.75 * f + 0.25 * t)).abs() < 1e-6, "{m} vs {f} → {t}");
+            }
+        }
+        let copied = QNet::new(&shape, &device).blended_toward(&b, 1.0).weights(&shape);
+        assert_eq!(copied.convs[2].weight, wb.convs[2].weight);
+    }
 }

@@ -45,6 +45,57 @@ impl Batch {
     }
 }
 
+impl Batch {
+    /// Random-shift augmentation (DrQ): each row's observation and next observation, images of
+    /// `height × width` stacked, move by one draw of up to `max_px` pixels in x and y, edges
+    /// repeated. A shift of a few pixels is a few degrees of heading or pitch, which the action's
+    /// value barely depends on: the network learns not to key on exact pixel positions.
+    pub fn shift_randomly(
+        &mut self,
+        rng: &mut impl rand::Rng,
+        height: usize,
+        width: usize,
+        max_px: usize,
+    ) {
+        if max_px == 0 || self.size == 0 {
+            return;
+        }
+        let row_len = self.obs.len() / self.size;
+        let image = height * width;
+        assert_eq!(row_len % image, 0, "rows are whole images");
+        let mut scratch = vec![0.0; image];
+        let m = max_px as i64;
+        for k in 0..self.size {
+            let (dx, dy) = (rng.random_range(-m..=m), rng.random_range(-m..=m));
+            for data in [&mut self.obs, &mut self.next_obs] {
+                for img in data[k * row_len..(k + 1) * row_len].chunks_exact_mut(image) {
+                    shift_image(img, &mut scratch, height, width, dx, dy);
+                }
+            }
+        }
+    }
+}
+
+/// `img` moved by `(dx, dy)` pixels (content moves right and down for positive values), the
+/// nearest edge pixel filling what comes in.
+fn shift_image(
+    img: &mut [f32],
+    scratch: &mut [f32],
+    height: usize,
+    width: usize,
+    dx: i64,
+    dy: i64,
+) {
+    scratch.copy_from_slice(img);
+    let clamp = |v: i64, n: usize| v.clamp(0, n as i64 - 1) as usize;
+    for y in 0..height {
+        let sy = clamp(y as i64 - dy, height);
+        for x in 0..width {
+            img[y * width + x] = scratch[sy * width + clamp(x as i64 - dx, width)];
+        }
+    }
+}
+
 /// A ring buffer of the last `capacity` transitions.
 #[derive(Debug, Clone)]
 pub struct ReplayBuffer {
@@ -280,6 +331,50 @@ mod tests {
             assert!((batch.next_obs[2 * k] - (t / 10.0 + 0.05)).abs() <= 0.5 / 255.0 + 1e-6);
             assert_eq!(batch.discounts[k], if t == 4.0 { 0.0 } else { 0.9 });
         }
+    }
+
+    #[test]
+    fn a_shift_moves_every_image_of_a_row_alike_and_repeats_the_edge() {
+        let (h, w) = (3, 4);
+        // Two rows of two stacked images; pixel value = 100·row + 10·image + y·w + x.
+        let mut batch = Batch::new(2, 2 * h * w);
+        for (i, v) in batch.obs.iter_mut().enumerate() {
+            *v = (100 * (i / (2 * h * w)) + 10 * (i / (h * w) % 2) + i % (h * w)) as f32;
+        }
+        batch.next_obs = batch.obs.iter().map(|v| v + 1000.0).collect();
+        let before = batch.clone();
+        batch.shift_randomly(&mut ChaCha8Rng::seed_from_u64(3), h, w, 1);
+        let mut moved = 0;
+        for k in 0..2 {
+            // Find the row's shift from its first image, then check every image against it.
+            let at = |b: &Batch, img: usize, y: usize, x: usize| {
+                b.obs[(k * 2 + img) * h * w + y * w + x]
+            };
+            let shifts: Vec<(i64, i64)> = (-1..=1)
+                .flat_map(|dy| (-1..=1).map(move |dx| (dx, dy)))
+                .filter(|&(dx, dy)| {
+                    (0..h).all(|y| {
+                        (0..w).all(|x| {
+                            let sy = (y as i64 - dy).clamp(0, h as i64 - 1) as usize;
+                            let sx = (x as i64 - dx).clamp(0, w as i64 - 1) as usize;
+                            (0..2).all(|img| at(&batch, img, y, x) == at(&before, img, sy, sx))
+                        })
+                    })
+                })
+                .collect();
+            assert_eq!(shifts.len(), 1, "row {k}: one shift explains both images: {shifts:?}");
+            moved += (shifts[0] != (0, 0)) as usize;
+            let n = 2 * h * w;
+            for (o, next) in
+                batch.obs[k * n..(k + 1) * n].iter().zip(&batch.next_obs[k * n..(k + 1) * n])
+            {
+                assert_eq!(next - o, 1000.0, "next observation shifted alike");
+            }
+        }
+        assert!(moved > 0, "seed 3 moves at least one row");
+        let mut off = before.clone();
+        off.shift_randomly(&mut ChaCha8Rng::seed_from_u64(3), h, w, 0);
+        assert_eq!(off.obs, before.obs);
     }
 
     /// Every stored transition of a 3-step queue, in push order: (obs, action, return, next, discount).

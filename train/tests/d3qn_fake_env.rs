@@ -217,6 +217,7 @@ fn the_large_margin_term_teaches_the_teachers_action() {
         online.clone(),
         &target,
         opt_td,
+        config.learning_rate,
         &batch,
         &config,
         &huber,
@@ -227,7 +228,16 @@ fn the_large_margin_term_teaches_the_teachers_action() {
     .1;
     batch.labels.fill(4);
     let (mut online, with_margin, _) = d3qn::update(
-        online, &target, opt_demo, &batch, &config, &huber, &shape, &device, &ad_device,
+        online,
+        &target,
+        opt_demo,
+        config.learning_rate,
+        &batch,
+        &config,
+        &huber,
+        &shape,
+        &device,
+        &ad_device,
     );
     assert!(by_hand > 0.0, "a fresh network does not already lead by the margin: {q:?}");
     assert!(
@@ -238,7 +248,16 @@ fn the_large_margin_term_teaches_the_teachers_action() {
 
     for _ in 0..300 {
         (online, _, _) = d3qn::update(
-            online, &target, opt_demo, &batch, &config, &huber, &shape, &device, &ad_device,
+            online,
+            &target,
+            opt_demo,
+            config.learning_rate,
+            &batch,
+            &config,
+            &huber,
+            &shape,
+            &device,
+            &ad_device,
         );
     }
     let q = q_of(&online.valid());
