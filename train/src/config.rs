@@ -8,7 +8,7 @@ use depthnav_contract::ObservationSpec;
 use serde::{Deserialize, Serialize};
 use sitl::sensors::InvalidPixels;
 
-use crate::env::TaskConfig;
+use crate::env::{TaskConfig, Timing};
 use crate::net::NetShape;
 use crate::oracle::OracleParams;
 
@@ -176,6 +176,15 @@ pub struct Config {
     /// the other episodes fly a clean camera (1 = every episode).
     #[arg(long, default_value_t = Config::default().invalid_episode_prob)]
     pub invalid_episode_prob: f32,
+    /// Timing randomisation: each step's depth frame is up to this old when the policy reads it,
+    /// s, drawn per step (0 = taken at the decision, the paper's simulator; the SITL's 15 Hz
+    /// camera: up to 0.067).
+    #[arg(long, default_value_t = Config::default().frame_age_max_s)]
+    pub frame_age_max_s: f32,
+    /// Timing randomisation: each step's setpoint starts to act up to this late, s, drawn per step;
+    /// the previous one acts until then (0 = at once).
+    #[arg(long, default_value_t = Config::default().control_delay_max_s)]
+    pub control_delay_max_s: f32,
     /// Demonstrations (DQfD): episodes the reactive baseline (`train::reactive`) flies in the
     /// training worlds before learning, kept in their own buffer for the whole run (0 = none).
     #[arg(long, default_value_t = Config::default().demo_episodes)]
@@ -265,6 +274,8 @@ impl Default for Config {
             invalid_band_prob: task.invalid.band_prob,
             invalid_blank_prob: task.invalid.blank_prob,
             invalid_episode_prob: task.invalid_episode_prob,
+            frame_age_max_s: task.timing.frame_age_max_s,
+            control_delay_max_s: task.timing.control_delay_max_s,
             demo_episodes: 0,
             demo_expert: crate::reactive::ReactiveParams::TUNED.to_vec(),
             demo_share: 0.25,
@@ -418,6 +429,11 @@ impl Config {
         {
             return bad("learning_rate, max_steps and target_network_frequency must be positive");
         }
+        if !self.timing().fits() {
+            return bad(
+                "frame_age_max_s and control_delay_max_s must be ≥ 0 and fit in one 0.2 s step together",
+            );
+        }
         if !(self.tau > 0.0 && self.tau <= 1.0) {
             return bad("tau must lie in (0, 1]");
         }
@@ -448,6 +464,15 @@ impl Config {
                 blank_prob: self.invalid_blank_prob,
             },
             invalid_episode_prob: self.invalid_episode_prob,
+            timing: self.timing(),
+        }
+    }
+
+    /// The timing randomisation.
+    pub fn timing(&self) -> Timing {
+        Timing {
+            frame_age_max_s: self.frame_age_max_s,
+            control_delay_max_s: self.control_delay_max_s,
         }
     }
 

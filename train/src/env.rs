@@ -14,7 +14,7 @@ use crate::oracle::{ClearanceField, Oracle};
 use depthnav_contract::{
     ACTIONS, Action, FrameStack, NUM_ACTIONS, ObservationSpec, POLICY_PERIOD_S,
 };
-use rand::RngExt;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use sitl::map::families::{Family, family_room};
@@ -74,6 +74,34 @@ pub trait Env {
     }
 }
 
+/// When a step's depth frame is taken and when its action's setpoint starts to act, drawn per step
+/// uniformly from `[0, max]`: a camera's frames are up to one camera period old when the policy
+/// reads them (67 ms for the SITL's 15 Hz), and a setpoint reaches the controller after the
+/// companion, the link and the autopilot's loop. All zero (the default): the frame is taken at the
+/// end of the step and the setpoint acts at once, as the paper's simulator does.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Timing {
+    /// Largest age of the frame at the decision, s (below [`POLICY_PERIOD_S`]).
+    pub frame_age_max_s: f32,
+    /// Largest delay before the new setpoint acts, s; the previous one acts until then.
+    pub control_delay_max_s: f32,
+}
+
+impl Timing {
+    /// Whether any timing is drawn.
+    pub fn any(&self) -> bool {
+        self.frame_age_max_s > 0.0 || self.control_delay_max_s > 0.0
+    }
+
+    /// Whether the ages and delays fit in a step: frame age + control delay ≤ the policy period.
+    pub fn fits(&self) -> bool {
+        self.frame_age_max_s >= 0.0
+            && self.control_delay_max_s >= 0.0
+            && self.frame_age_max_s + self.control_delay_max_s <= POLICY_PERIOD_S
+    }
+}
+
 /// Reward and episode settings (the paper's values by default).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -107,6 +135,8 @@ pub struct TaskConfig {
     /// Chance that an episode's camera draws [`TaskConfig::invalid`] at all; the others fly a clean
     /// camera, so clean frames stay in the training distribution (1 = every episode).
     pub invalid_episode_prob: f32,
+    /// Frame age and control delay, drawn per step ([`Timing`]; off by default).
+    pub timing: Timing,
 }
 
 impl Default for TaskConfig {
@@ -124,6 +154,7 @@ impl Default for TaskConfig {
             room_family_prob: 0.0,
             invalid: InvalidPixels::default(),
             invalid_episode_prob: 1.0,
+            timing: Timing::default(),
         }
     }
 }
@@ -212,6 +243,8 @@ pub struct NavEnv {
     trajectory: Option<Vec<[f32; 2]>>,
     /// The privileged teacher's clearance field and the world it was built for.
     clearance: Option<(Arc<World>, ClearanceField)>,
+    /// Draws of [`TaskConfig::timing`], reseeded with each episode.
+    timing_rng: ChaCha8Rng,
 }
 
 impl NavEnv {
@@ -247,6 +280,7 @@ impl NavEnv {
             last_xy: [0.0; 2],
             trajectory: None,
             clearance: None,
+            timing_rng: ChaCha8Rng::seed_from_u64(seed),
         })
     }
 
@@ -274,6 +308,8 @@ impl NavEnv {
         obs: &mut [f32],
     ) {
         self.sim.reset_hovering(position_xy, self.altitude_m, yaw_rad, sim_seed);
+        // Its own stream, so timing draws leave the simulator's sensor noise as it was.
+        self.timing_rng = ChaCha8Rng::seed_from_u64(sim_seed ^ 0x7469_6d69_6e67);
         self.stats = EpisodeStats::default();
         self.last_xy = position_xy;
         if let Some(t) = &mut self.trajectory {
@@ -292,10 +328,15 @@ impl NavEnv {
     }
 
     fn observe(&mut self, obs: &mut [f32]) {
+        self.push_frame();
+        self.stack.write_observation(obs);
+    }
+
+    /// Takes a depth frame now and stacks it.
+    fn push_frame(&mut self) {
         let frame = self.sim.depth_frame();
         // The camera size was checked against the spec in `new`.
         self.stack.push_image(frame).expect("camera frame fits the observation spec");
-        self.stack.write_observation(obs);
     }
 
     /// A free point at least `spawn_clearance_m` from every obstacle and wall, or the map's spawn
@@ -369,8 +410,24 @@ impl Env for NavEnv {
     fn step(&mut self, action: usize, obs: &mut [f32]) -> StepOutcome {
         assert!(action < NUM_ACTIONS, "action index {action} out of range");
         let a = ACTIONS[action];
-        self.sim.set_setpoint(Setpoint::body(a.forward_mps, a.yaw_rate_rps, self.altitude_m));
-        let collision = self.sim.step(POLICY_PERIOD_S);
+        let setpoint = Setpoint::body(a.forward_mps, a.yaw_rate_rps, self.altitude_m);
+        let collision = if self.task.timing.any() {
+            // The previous setpoint acts for the delay; the next frame is taken `age` before the
+            // next decision.
+            let t = self.task.timing;
+            let delay = self.timing_rng.random::<f32>() * t.control_delay_max_s;
+            let age = self.timing_rng.random::<f32>() * t.frame_age_max_s;
+            let mut collision = self.sim.step(delay);
+            self.sim.set_setpoint(setpoint);
+            collision = collision.or(self.sim.step(POLICY_PERIOD_S - delay - age));
+            self.push_frame();
+            collision.or(self.sim.step(age))
+        } else {
+            self.sim.set_setpoint(setpoint);
+            let collision = self.sim.step(POLICY_PERIOD_S);
+            self.push_frame();
+            collision
+        };
         let p = self.sim.state().position;
         let xy = [p.x, p.y];
         self.stats.distance_m += (xy[0] - self.last_xy[0]).hypot(xy[1] - self.last_xy[1]);
@@ -378,7 +435,7 @@ impl Env for NavEnv {
         if let Some(t) = &mut self.trajectory {
             t.push(xy);
         }
-        self.observe(obs);
+        self.stack.write_observation(obs);
         let nearest = self.sim.lidar_min_m();
         let nearest = if self.task.turn_zone_fov_deg < 360.0 {
             nearest_in_sector(self.sim.lidar_scan(), self.task.turn_zone_fov_deg)
@@ -463,6 +520,42 @@ mod tests {
         env.task.room_prob = 0.0;
         env.reset(&mut rng, &mut obs);
         assert!(Arc::ptr_eq(env.world(), &home), "back on the training map");
+    }
+
+    #[test]
+    fn randomised_timing_ages_the_frame_and_delays_the_setpoint_within_a_step() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/train.toml");
+        let world = Arc::new(load_world(Path::new(path)).expect("train map"));
+        let spec = ObservationSpec::DEFAULT;
+        let fly = |timing: Timing| {
+            let task = TaskConfig { timing, ..TaskConfig::default() };
+            let mut env = NavEnv::new(world.clone(), task, spec, 1).expect("env");
+            let mut obs = vec![0.0; spec.observation_len()];
+            env.reset_at([0.0, 0.0], 0.3, 9, &mut obs);
+            let mut ages = Vec::new();
+            for k in 0..20 {
+                env.step(if k < 10 { 2 } else { 0 }, &mut obs);
+                let now = env.sim.time_s();
+                assert!((now - 0.2 * (k + 1) as f64).abs() < 1e-6, "a step is 0.2 s: {now}");
+                ages.push(now - env.sim.depth_frame_time_s());
+            }
+            let p = env.sim.state().position;
+            (ages, [p.x, p.y], obs)
+        };
+        let (nominal_ages, nominal_xy, nominal_obs) = fly(Timing::default());
+        assert!(nominal_ages.iter().all(|&a| a.abs() < 1e-9), "{nominal_ages:?}");
+
+        let aged = Timing { frame_age_max_s: 0.1, control_delay_max_s: 0.0 };
+        let (ages, xy, obs) = fly(aged);
+        assert!(ages.iter().all(|&a| (0.0..=0.1 + 1e-6).contains(&a)), "{ages:?}");
+        assert!(ages.iter().any(|&a| a > 0.02), "ages drawn: {ages:?}");
+        assert_eq!(xy, nominal_xy, "the frame's age alone changes nothing of the flight");
+        assert_ne!(obs, nominal_obs, "older frames show the room from earlier poses");
+        assert_eq!(fly(aged).2, obs, "the draws come from the episode's seed");
+
+        let late = Timing { frame_age_max_s: 0.0, control_delay_max_s: 0.1 };
+        let (_, xy, _) = fly(late);
+        assert_ne!(xy, nominal_xy, "late setpoints change the path");
     }
 
     #[test]

@@ -16,7 +16,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::env::{Env, EnvError, NavEnv, TaskConfig, load_world};
+use crate::env::{Env, EnvError, NavEnv, TaskConfig, Timing, load_world};
 use sitl::sensors::InvalidPixels;
 
 /// One trial.
@@ -153,9 +153,19 @@ pub fn evaluate_map(
     trials: usize,
     max_steps: usize,
     seed: u64,
-    invalid: InvalidPixels,
+    conditions: Conditions,
 ) -> Result<MapResult, EvalError> {
-    fly_trials(policy, map_path, trial_starts(seed, trials), max_steps, invalid)
+    fly_trials(policy, map_path, trial_starts(seed, trials), max_steps, conditions)
+}
+
+/// What the trials fly with beyond the map: the camera's invalid pixels and the timing of frames
+/// and setpoints (both off by default: the clean camera and nominal timing of the paper's Table 1).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Conditions {
+    /// Invalid pixels drawn into every frame.
+    pub invalid: InvalidPixels,
+    /// Frame age and control delay drawn per step.
+    pub timing: Timing,
 }
 
 /// Flies the trials that start at `starts` (some of [`trial_starts`]: a shard's share) as
@@ -165,12 +175,18 @@ pub fn fly_trials(
     map_path: &Path,
     starts: impl IntoIterator<Item = TrialStart>,
     max_steps: usize,
-    invalid: InvalidPixels,
+    conditions: Conditions,
 ) -> Result<MapResult, EvalError> {
     let world = load_world(map_path).map_err(EvalError::Map)?;
     let world = Arc::new(world);
     let spec: ObservationSpec = *policy.spec();
-    let task = TaskConfig { max_steps, random_spawn_prob: 0.0, invalid, ..TaskConfig::default() };
+    let task = TaskConfig {
+        max_steps,
+        random_spawn_prob: 0.0,
+        invalid: conditions.invalid,
+        timing: conditions.timing,
+        ..TaskConfig::default()
+    };
     // The environment's seed only places the idle vehicle: every trial reseeds the simulator.
     let mut env = NavEnv::new(world.clone(), task, spec, 0)?;
     env.record_trajectories(true);

@@ -21,7 +21,7 @@ use rand_chacha::ChaCha8Rng;
 use sitl::sensors::InvalidPixels;
 use sitl::world::World;
 use train::config::Config;
-use train::env::{Env, NavEnv};
+use train::env::{Env, NavEnv, Timing};
 use train::net::{QNet, observations_tensor};
 use train::{checkpoint, d3qn, eval, onnx, plot, replay};
 
@@ -95,6 +95,10 @@ enum Command {
         /// training augmentation's four settings); default a clean camera.
         #[arg(long, value_delimiter = ',')]
         invalid: Option<Vec<f32>>,
+        /// Fly with randomised timing, `FRAME_AGE_MAX_S,CONTROL_DELAY_MAX_S` (drawn per step, as
+        /// the training's `frame_age_max_s`, `control_delay_max_s`); default the nominal timing.
+        #[arg(long, value_delimiter = ',')]
+        timing: Option<Vec<f32>>,
         /// Fly only shard I of N (0-based): the trials whose number, map-major (map k, trial t →
         /// k × trials + t), is I modulo N, exactly as the whole evaluation flies them. Join the
         /// shards' directories with `train eval-merge`.
@@ -147,6 +151,20 @@ fn invalid_pixels(v: &[f32]) -> Result<InvalidPixels, String> {
     }
 }
 
+/// `--timing FRAME_AGE_MAX_S,CONTROL_DELAY_MAX_S`: two non-negative times that fit in a step.
+fn timing_of(v: &[f32]) -> Result<Timing, String> {
+    match *v {
+        [frame_age_max_s, control_delay_max_s]
+            if (Timing { frame_age_max_s, control_delay_max_s }).fits() =>
+        {
+            Ok(Timing { frame_age_max_s, control_delay_max_s })
+        }
+        _ => Err(format!(
+            "--timing takes FRAME_AGE_MAX_S,CONTROL_DELAY_MAX_S, two times ≥ 0 s that fit in one 0.2 s step together: {v:?}"
+        )),
+    }
+}
+
 fn main() -> ExitCode {
     let matches = Cli::command().get_matches();
     let cli = match Cli::from_arg_matches(&matches) {
@@ -161,9 +179,22 @@ fn main() -> ExitCode {
         Command::Export { checkpoints, random_init, output, golden } => {
             export(&checkpoints, &random_init, &output, golden)
         }
-        Command::Eval { model, policy, maps, trials, seed, max_steps, out, invalid, shard } => {
-            match invalid.as_deref().map_or(Ok(InvalidPixels::default()), invalid_pixels) {
-                Ok(invalid) => evaluate(
+        Command::Eval {
+            model,
+            policy,
+            maps,
+            trials,
+            seed,
+            max_steps,
+            out,
+            invalid,
+            timing,
+            shard,
+        } => {
+            let invalid = invalid.as_deref().map_or(Ok(InvalidPixels::default()), invalid_pixels);
+            let timing = timing.as_deref().map_or(Ok(Timing::default()), timing_of);
+            match (invalid, timing) {
+                (Ok(invalid), Ok(timing)) => evaluate(
                     model.as_deref(),
                     policy.as_deref(),
                     &maps,
@@ -171,10 +202,10 @@ fn main() -> ExitCode {
                     seed,
                     max_steps,
                     &out,
-                    invalid,
+                    eval::Conditions { invalid, timing },
                     shard,
                 ),
-                Err(e) => Err(e.into()),
+                (Err(e), _) | (_, Err(e)) => Err(e.into()),
             }
         }
         Command::EvalMerge { out, mut dirs } => {
@@ -216,12 +247,13 @@ fn make_envs(config: &Config) -> Result<(Vec<NavEnv>, Vec<NavEnv>), AnyError> {
     let envs = (0..config.num_envs)
         .map(|i| NavEnv::new(world.clone(), config.task(), spec, config.seed + i as u64))
         .collect::<Result<Vec<_>, _>>()?;
-    // The periodic evaluation (and so `checkpoint_best`) flies the clean camera that maps a–c and
-    // the validation suite are reported with.
+    // The periodic evaluation (and so `checkpoint_best`) flies the clean camera and the nominal
+    // timing that maps a–c and the validation suite are reported with.
     let eval_task = train::env::TaskConfig {
         random_spawn_prob: 0.0,
         room_prob: 0.0,
         invalid: Default::default(),
+        timing: Default::default(),
         ..config.task()
     };
     let eval_envs = config
@@ -388,9 +420,10 @@ fn evaluate(
     seed: u64,
     max_steps: usize,
     out: &Path,
-    invalid: InvalidPixels,
+    conditions: eval::Conditions,
     shard: Option<shard::Shard>,
 ) -> Result<(), AnyError> {
+    let eval::Conditions { invalid, timing } = conditions;
     let (mut policy, label) = match (builtin, model) {
         (Some("oracle"), _) => {
             (eval::EvalPolicy::Oracle(train::oracle::Oracle::default()), "oracle".to_string())
@@ -414,7 +447,7 @@ fn evaluate(
         let starts = eval::trial_starts(seed, trials)
             .into_iter()
             .filter(|t| shard.is_none_or(|s| s.flies(k, t.index, trials)));
-        let r = eval::fly_trials(&mut policy, map, starts, max_steps, invalid)?;
+        let r = eval::fly_trials(&mut policy, map, starts, max_steps, conditions)?;
         // Named after the map (`room-7` for `room:7`), a name safe in any file system.
         let png = out.join(format!("{}.png", r.name));
         eval::draw_trajectories(map, &r, &png)?;
@@ -444,6 +477,11 @@ fn evaluate(
                 "{},{},{},{}",
                 invalid.pixel_max, invalid.blob_prob, invalid.band_prob, invalid.blank_prob
             )
+        } else {
+            "off".into()
+        },
+        timing: if timing.any() {
+            format!("{},{}", timing.frame_age_max_s, timing.control_delay_max_s)
         } else {
             "off".into()
         },

@@ -66,6 +66,10 @@ pub struct Report {
     pub max_steps: usize,
     /// As `--invalid` takes them: hole rate, blob, band, blank frame; or `off`.
     pub invalid_pixels: String,
+    /// As `--timing` takes them: largest frame age and control delay, s; or `off` (files written
+    /// before the option: `off`).
+    #[serde(default = "off")]
+    pub timing: String,
     /// Seconds the evaluation took (a merge: the shards' sum).
     pub wall_s: f64,
     /// What `wall_s` is, where it is not one run's time.
@@ -165,7 +169,7 @@ pub fn merge(shards: Vec<(PathBuf, Report)>) -> Result<Report, String> {
 }
 
 /// What the shards of one evaluation must agree on, as text.
-fn agreed(r: &Report) -> [(&'static str, String); 6] {
+fn agreed(r: &Report) -> [(&'static str, String); 7] {
     let maps: Vec<_> = r.maps.iter().map(|m| m.file.display().to_string()).collect();
     [
         ("the model", r.model.clone()),
@@ -173,8 +177,13 @@ fn agreed(r: &Report) -> [(&'static str, String); 6] {
         ("the seed", r.seed.to_string()),
         ("max_steps", r.max_steps.to_string()),
         ("invalid_pixels", r.invalid_pixels.clone()),
+        ("timing", r.timing.clone()),
         ("the maps", maps.join(",")),
     ]
+}
+
+fn off() -> String {
+    "off".into()
 }
 
 fn not_a_shard(dir: &Path) -> String {
