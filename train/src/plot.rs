@@ -164,22 +164,41 @@ pub fn draw_curves(run_dir: &Path, out: &Path) -> Result<(), PlotError> {
     let eval_rate = eval.column("success_rate");
     let maps = eval_map.iter().fold(0, |m, &v| m.max(v as usize + 1));
     // The run's config names the eval maps; without it they are numbered.
-    let map_names: Vec<String> =
-        crate::config::Config::from_toml_file(&run_dir.join("config.toml"))
-            .map(|c| {
-                c.eval_maps
-                    .iter()
-                    .map(|p| p.file_stem().unwrap_or_default().to_string_lossy().into_owned())
-                    .collect()
-            })
-            .unwrap_or_default();
-    for m in 0..maps {
-        let pts = (0..eval_map.len())
+    let config = crate::config::Config::from_toml_file(&run_dir.join("config.toml")).ok();
+    let map_names: Vec<String> = config
+        .as_ref()
+        .map(|c| {
+            c.eval_maps
+                .iter()
+                .map(|p| p.file_stem().unwrap_or_default().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    let points_of = |m: usize| -> Vec<(f64, f64)> {
+        (0..eval_map.len())
             .filter(|&i| eval_map[i] as usize == m)
             .map(|i| (eval_step[i], eval_rate[i]))
+            .collect()
+    };
+    if maps <= colors.len() {
+        for m in 0..maps {
+            let name = map_names.get(m).cloned().unwrap_or_else(|| format!("map {m}"));
+            success.push((points_of(m), colors[m % colors.len()], format!("greedy eval, {name}")));
+        }
+    } else {
+        // Too many worlds for one line each: the mean over those that choose checkpoint_best
+        // (the selection score), and the first world (the training map) alone.
+        let judged = config.as_ref().map_or(maps, |c| c.best_on.clamp(1, maps));
+        let per_map: Vec<Vec<(f64, f64)>> = (0..judged).map(points_of).collect();
+        let mean = (0..per_map.iter().map(Vec::len).min().unwrap_or(0))
+            .map(|k| {
+                let rate = per_map.iter().map(|p| p[k].1).sum::<f64>() / judged as f64;
+                (per_map[0][k].0, rate)
+            })
             .collect();
-        let name = map_names.get(m).cloned().unwrap_or_else(|| format!("map {m}"));
-        success.push((pts, colors[m % colors.len()], format!("greedy eval, {name}")));
+        success.push((mean, BLACK, format!("greedy eval, mean of the {judged} selection worlds")));
+        let name = map_names.first().cloned().unwrap_or_else(|| "map 0".into());
+        success.push((points_of(0), RED, format!("greedy eval, {name}")));
     }
     let ustep = updates.column("global_step");
     let loss = updates.column("loss");
