@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use burn::module::Module;
-use burn::nn::loss::{HuberLossConfig, Reduction};
+use burn::nn::loss::{HuberLoss, HuberLossConfig, Reduction};
 use burn::optim::{
     AdamConfig, GradientsParams, ModuleOptimizer, grad_clipping::GradientClippingConfig,
 };
@@ -290,18 +290,16 @@ pub fn train<E: Env>(
     // TRY NOT TO MODIFY: seeding, devices, networks, optimizer
     let device = Device::flex();
     device.seed(config.seed);
-    let ad_device = device.clone().autodiff();
+    let mut learner = Learner::new(config, device.clone());
+    let ad_device = learner.ad_device().clone();
     let shape = config.net_shape();
     let obs_len = shape.input_len();
-    let mut optimizer: ModuleOptimizer = AdamConfig::new()
-        .with_grad_clipping(Some(GradientClippingConfig::Norm(config.max_grad_norm)))
-        .init();
     let (mut online, mut target, mut state) = match resume {
         Some(dir) => {
             let (_, state) = checkpoint::load_meta(dir)?;
             let online = checkpoint::load_net(dir, "online", config, &ad_device)?;
             let target = checkpoint::load_net(dir, "target", config, &device)?;
-            optimizer = checkpoint::load_optimizer(dir, optimizer)?;
+            learner.optimizer = checkpoint::load_optimizer(dir, learner.optimizer)?;
             (online, target, state)
         }
         None => {
@@ -311,7 +309,6 @@ pub fn train<E: Env>(
         }
     };
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ state.global_step as u64);
-    let huber = HuberLossConfig::new(config.huber_delta).init();
     let mut replay = ReplayBuffer::new(config.buffer_size, obs_len);
     let mut batch = Batch::new(config.batch_size, obs_len);
     let demos = if config.demo_episodes > 0 {
@@ -354,18 +351,8 @@ pub fn train<E: Env>(
             demos.sample(&mut rng, &mut batch);
             batch.shift_randomly(&mut rng, shape.height, shape.width, config.shift_px);
             let (loss, mean_q);
-            (online, loss, mean_q) = update(
-                online,
-                &target,
-                &mut optimizer,
-                config.learning_rate,
-                &batch,
-                config,
-                &huber,
-                &shape,
-                &device,
-                &ad_device,
-            );
+            (online, loss, mean_q) =
+                learner.update(online, &target, config.learning_rate, &batch, config);
             state.updates += 1;
             if (u + 1) % target_every == 0 {
                 target = target_update(target, &online.valid(), config.tau);
@@ -484,18 +471,9 @@ pub fn train<E: Env>(
                 sample_batch(&mut rng, &replay, demos.as_ref(), config.demo_share, &mut batch);
                 batch.shift_randomly(&mut rng, shape.height, shape.width, config.shift_px);
                 let (loss, mean_q);
-                (online, loss, mean_q) = update(
-                    online,
-                    &target,
-                    &mut optimizer,
-                    config.learning_rate_at(state.global_step),
-                    &batch,
-                    config,
-                    &huber,
-                    &shape,
-                    &device,
-                    &ad_device,
-                );
+                let learning_rate = config.learning_rate_at(state.global_step);
+                (online, loss, mean_q) =
+                    learner.update(online, &target, learning_rate, &batch, config);
                 state.updates += 1;
                 (last_loss, last_q) = (loss, mean_q);
                 if state.updates % 100 == 0 {
@@ -545,15 +523,19 @@ pub fn train<E: Env>(
             let score =
                 judged.iter().map(|p| p.success_rate + p.mean_steps * 1e-6).sum::<f32>() / n;
             state.wall_s = wall_before + started.elapsed().as_secs_f64();
-            if state.best_score.is_none_or(|best| score > best) {
+            let improved = state.best_score.is_none_or(|best| score > best);
+            if improved {
                 state.best_score = Some(score);
-                let best = run_dir.join("checkpoint_best");
-                checkpoint::save(&best, config, &online.valid(), &target, &optimizer, &state)?;
+            }
+            let save = |dir: PathBuf| {
+                let online = online.valid();
+                checkpoint::save(&dir, config, &online, &target, &learner.optimizer, &state)
+            };
+            if improved {
+                save(run_dir.join("checkpoint_best"))?;
             }
             if config.keep_snapshots {
-                let snapshot =
-                    run_dir.join("snapshots").join(format!("step-{}", state.global_step));
-                checkpoint::save(&snapshot, config, &online.valid(), &target, &optimizer, &state)?;
+                save(run_dir.join("snapshots").join(format!("step-{}", state.global_step)))?;
             }
         }
 
@@ -588,7 +570,7 @@ pub fn train<E: Env>(
         // Checkpoint on a wall-clock period.
         if last_checkpoint.elapsed().as_secs() >= config.checkpoint_every_s {
             state.wall_s = wall_before + started.elapsed().as_secs_f64();
-            save_run(run_dir, config, &online.valid(), &target, &optimizer, &state)?;
+            save_run(run_dir, config, &online.valid(), &target, &learner.optimizer, &state)?;
             for f in [&mut logs.episodes, &mut logs.updates, &mut logs.eval] {
                 f.flush().map_err(io(run_dir))?;
             }
@@ -597,7 +579,7 @@ pub fn train<E: Env>(
     }
     bar.finish();
     state.wall_s = wall_before + started.elapsed().as_secs_f64();
-    save_run(run_dir, config, &online.valid(), &target, &optimizer, &state)?;
+    save_run(run_dir, config, &online.valid(), &target, &learner.optimizer, &state)?;
     Ok(Summary {
         run_dir: run_dir.to_path_buf(),
         global_step: state.global_step,
@@ -620,17 +602,78 @@ fn save_run(
     Ok(checkpoint::save(&run_dir.join("checkpoint"), config, online, target, optimizer, state)?)
 }
 
-/// One gradient step on one minibatch; returns the new online network, the loss and the mean
-/// `Q(s, a)` of the batch.
+/// What a gradient step needs beside the networks and the batch: Adam (with the run's gradient
+/// clipping), the Huber loss, the network's shape and the two devices (plain for the target and
+/// the double-DQN pick, autodiff for the online network). The training loop, `train bench` and
+/// the tests step through the same one.
+pub struct Learner {
+    /// Adam's state, saved in every checkpoint.
+    pub optimizer: ModuleOptimizer,
+    huber: HuberLoss,
+    shape: NetShape,
+    device: Device,
+    ad_device: Device,
+}
+
+impl Learner {
+    /// A fresh Adam and the loss for `config`, on `device` (and its autodiff twin).
+    pub fn new(config: &Config, device: Device) -> Self {
+        Self {
+            optimizer: AdamConfig::new()
+                .with_grad_clipping(Some(GradientClippingConfig::Norm(config.max_grad_norm)))
+                .init(),
+            huber: HuberLossConfig::new(config.huber_delta).init(),
+            shape: config.net_shape(),
+            ad_device: device.clone().autodiff(),
+            device,
+        }
+    }
+
+    /// The device of the target network and of acting.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// The autodiff device of the online network.
+    pub fn ad_device(&self) -> &Device {
+        &self.ad_device
+    }
+
+    /// One gradient step on one minibatch at `learning_rate`; returns the new online network, the
+    /// loss and the mean `Q(s, a)` of the batch.
+    pub fn update(
+        &mut self,
+        online: QNet,
+        target: &QNet,
+        learning_rate: f64,
+        batch: &Batch,
+        config: &Config,
+    ) -> (QNet, f32, f32) {
+        let Self { optimizer, huber, shape, device, ad_device } = self;
+        update(
+            online,
+            target,
+            optimizer,
+            learning_rate,
+            batch,
+            config,
+            huber,
+            shape,
+            device,
+            ad_device,
+        )
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
-pub fn update(
+fn update(
     online: QNet,
     target: &QNet,
     optimizer: &mut ModuleOptimizer,
     learning_rate: f64,
     batch: &Batch,
     config: &Config,
-    huber: &burn::nn::loss::HuberLoss,
+    huber: &HuberLoss,
     shape: &NetShape,
     device: &Device,
     ad_device: &Device,

@@ -558,12 +558,7 @@ fn bench(
     println!("acting forward, batch {n}: {:.2} ms", act_s * 1e3);
 
     // Gradient updates.
-    let mut optimizer = burn::optim::AdamConfig::new()
-        .with_grad_clipping(Some(burn::optim::grad_clipping::GradientClippingConfig::Norm(
-            config.max_grad_norm,
-        )))
-        .init();
-    let huber = burn::nn::loss::HuberLossConfig::new(config.huber_delta).init();
+    let mut learner = d3qn::Learner::new(&config, device.clone());
     let mut replay = replay::ReplayBuffer::new(1000, shape.input_len());
     for _ in 0..1000 {
         let o: Vec<f32> = (0..shape.input_len()).map(|_| rng.random::<f32>()).collect();
@@ -576,18 +571,7 @@ fn bench(
     for i in 0..updates + 3 {
         replay.sample(&mut rng, &mut batch);
         let t = Instant::now();
-        (online, _, _) = d3qn::update(
-            online,
-            &target,
-            &mut optimizer,
-            config.learning_rate,
-            &batch,
-            &config,
-            &huber,
-            &shape,
-            &device,
-            &ad,
-        );
+        (online, _, _) = learner.update(online, &target, config.learning_rate, &batch, &config);
         if i >= 3 {
             timed += t.elapsed().as_secs_f64(); // the first updates warm caches up
         }

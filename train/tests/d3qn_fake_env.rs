@@ -171,8 +171,6 @@ fn a_damaged_checkpoint_is_a_clear_error() {
 #[test]
 fn the_large_margin_term_teaches_the_teachers_action() {
     use burn::module::Module;
-    use burn::nn::loss::HuberLossConfig;
-    use burn::optim::{AdamConfig, ModuleOptimizer};
     use train::net::QNet;
     use train::replay::Batch;
 
@@ -188,7 +186,6 @@ fn the_large_margin_term_teaches_the_teachers_action() {
     let device = Device::flex();
     device.seed(3);
     let ad_device = device.clone().autodiff();
-    let huber = HuberLossConfig::new(config.huber_delta).init();
     let online = QNet::new(&shape, &ad_device);
     let target = online.valid();
     let n = shape.input_len();
@@ -211,34 +208,13 @@ fn the_large_margin_term_teaches_the_teachers_action() {
         .fold(f32::NEG_INFINITY, f32::max)
         - q[4];
 
-    let adam = || -> ModuleOptimizer { AdamConfig::new().init() };
-    let (opt_td, opt_demo) = (&mut adam(), &mut adam());
-    let td_only = d3qn::update(
-        online.clone(),
-        &target,
-        opt_td,
-        config.learning_rate,
-        &batch,
-        &config,
-        &huber,
-        &shape,
-        &device,
-        &ad_device,
-    )
-    .1;
+    let (mut td_learner, mut demo_learner) =
+        (d3qn::Learner::new(&config, device.clone()), d3qn::Learner::new(&config, device.clone()));
+    let td_only =
+        td_learner.update(online.clone(), &target, config.learning_rate, &batch, &config).1;
     batch.labels.fill(4);
-    let (mut online, with_margin, _) = d3qn::update(
-        online,
-        &target,
-        opt_demo,
-        config.learning_rate,
-        &batch,
-        &config,
-        &huber,
-        &shape,
-        &device,
-        &ad_device,
-    );
+    let (mut online, with_margin, _) =
+        demo_learner.update(online, &target, config.learning_rate, &batch, &config);
     assert!(by_hand > 0.0, "a fresh network does not already lead by the margin: {q:?}");
     assert!(
         (with_margin - td_only - by_hand).abs() < 1e-4,
@@ -247,18 +223,8 @@ fn the_large_margin_term_teaches_the_teachers_action() {
     );
 
     for _ in 0..300 {
-        (online, _, _) = d3qn::update(
-            online,
-            &target,
-            opt_demo,
-            config.learning_rate,
-            &batch,
-            &config,
-            &huber,
-            &shape,
-            &device,
-            &ad_device,
-        );
+        (online, _, _) =
+            demo_learner.update(online, &target, config.learning_rate, &batch, &config);
     }
     let q = q_of(&online.valid());
     let best_other = q.iter().enumerate().filter(|(a, _)| *a != 4).map(|(_, &v)| v);
