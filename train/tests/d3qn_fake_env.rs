@@ -64,6 +64,14 @@ impl Env for TwoPictures {
     }
 }
 
+/// burn's Flex backend keeps one random generator per process: tests that seed it and build
+/// networks take turns, or their weights would depend on how the test threads interleave.
+static FLEX_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn flex_rng() -> std::sync::MutexGuard<'static, ()> {
+    FLEX_RNG.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 fn small_config(total_steps: usize) -> Config {
     Config {
         total_steps,
@@ -89,6 +97,7 @@ fn small_config(total_steps: usize) -> Config {
 
 #[test]
 fn learns_the_right_action_and_resumes() {
+    let _turn = flex_rng();
     let dir = std::env::temp_dir().join(format!("train-fake-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let config = small_config(3_000);
@@ -148,6 +157,7 @@ fn learns_the_right_action_and_resumes() {
 
 #[test]
 fn a_damaged_checkpoint_is_a_clear_error() {
+    let _turn = flex_rng();
     let dir = std::env::temp_dir().join(format!("train-badckpt-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     assert!(
@@ -170,6 +180,7 @@ fn a_damaged_checkpoint_is_a_clear_error() {
 /// teacher's (a learner's own step, labelled as DAgger does): the term follows the label.
 #[test]
 fn the_large_margin_term_teaches_the_teachers_action() {
+    let _turn = flex_rng();
     use burn::module::Module;
     use train::net::QNet;
     use train::replay::Batch;
