@@ -242,13 +242,13 @@ pub fn collect_demonstrations<E: Env>(envs: &mut [E], config: &Config) -> (Repla
     (demos, successes as f32 / config.demo_episodes.max(1) as f32)
 }
 
-/// Fills `batch`: `demo_share` of it from `demos` (when there are any), the rest from `replay`.
 /// The target network after one update: a copy of the online network (`tau` = 1, DQN's hard
 /// update) or a step of `tau` toward it (Polyak averaging).
 fn target_update(target: QNet, online: &QNet, tau: f32) -> QNet {
     if tau >= 1.0 { online.clone() } else { target.blended_toward(online, tau) }
 }
 
+/// Fills `batch`: `demo_share` of it from `demos` (when there are any), the rest from `replay`.
 fn sample_batch(
     rng: &mut ChaCha8Rng,
     replay: &ReplayBuffer,
@@ -629,11 +629,6 @@ impl Learner {
         }
     }
 
-    /// The device of the target network and of acting.
-    pub fn device(&self) -> &Device {
-        &self.device
-    }
-
     /// The autodiff device of the online network.
     pub fn ad_device(&self) -> &Device {
         &self.ad_device
@@ -650,77 +645,56 @@ impl Learner {
         config: &Config,
     ) -> (QNet, f32, f32) {
         let Self { optimizer, huber, shape, device, ad_device } = self;
-        update(
-            online,
-            target,
-            optimizer,
-            learning_rate,
-            batch,
-            config,
-            huber,
-            shape,
-            device,
-            ad_device,
-        )
+        let (shape, device, ad_device) = (&*shape, &*device, &*ad_device);
+        let b = batch.size;
+        // ALGO LOGIC: double-DQN target, no gradient: the online net picks a', the target net
+        // scores it.
+        let next = observations_tensor(&batch.next_obs, b, shape, device);
+        let next_actions = online.valid().forward(next.clone()).argmax(1);
+        let next_q = target.forward(next).gather(1, next_actions);
+        let next_q = next_q.into_data().try_to_vec::<f32>().expect("f32 Q-values");
+        let y: Vec<f32> =
+            (0..b).map(|k| batch.rewards[k] + batch.discounts[k] * next_q[k]).collect();
+
+        let obs = observations_tensor(&batch.obs, b, shape, ad_device);
+        let actions =
+            Tensor::<2, Int>::from_data(TensorData::new(batch.actions.clone(), [b, 1]), ad_device);
+        let q_all = online.forward(obs);
+        let q_sa = q_all.clone().gather(1, actions);
+        let y = Tensor::<2>::from_data(TensorData::new(y, [b, 1]), ad_device);
+        let mut loss = huber.forward(q_sa.clone(), y, Reduction::Mean);
+        // DQfD's large-margin term on the rows the teacher labelled (its demonstrations, and with
+        // `label_own_steps` the learner's own steps): the teacher's action leads by the margin.
+        let labelled = batch.labels.iter().filter(|&&l| l != NO_LABEL).count();
+        if labelled > 0 && config.demo_margin_weight > 0.0 {
+            let margins: Vec<f32> = batch
+                .labels
+                .iter()
+                .flat_map(|&l| {
+                    (0..NUM_ACTIONS as i64).map(move |i| {
+                        if l == NO_LABEL || i == l { 0.0 } else { config.demo_margin }
+                    })
+                })
+                .collect();
+            let margins =
+                Tensor::<2>::from_data(TensorData::new(margins, [b, NUM_ACTIONS]), ad_device);
+            let mask: Vec<f32> =
+                batch.labels.iter().map(|&l| (l != NO_LABEL) as u8 as f32).collect();
+            let mask = Tensor::<2>::from_data(TensorData::new(mask, [b, 1]), ad_device);
+            let labels: Vec<i64> = batch.labels.iter().map(|&l| l.max(0)).collect();
+            let labels = Tensor::<2, Int>::from_data(TensorData::new(labels, [b, 1]), ad_device);
+            let q_teacher = q_all.clone().gather(1, labels);
+            let best_other = (q_all + margins).max_dim(1);
+            let margin_loss = ((best_other - q_teacher) * mask).sum().div_scalar(labelled as f32);
+            loss = loss + margin_loss.mul_scalar(config.demo_margin_weight);
+        }
+        let mean_q = q_sa.inner().mean().into_scalar_f32();
+        let loss_value = loss.clone().inner().into_scalar_f32();
+
+        let grads = GradientsParams::from_grads(loss.backward(), &online);
+        let online = optimizer.step(learning_rate, online, grads);
+        (online, loss_value, mean_q)
     }
-}
-
-#[allow(clippy::too_many_arguments)]
-fn update(
-    online: QNet,
-    target: &QNet,
-    optimizer: &mut ModuleOptimizer,
-    learning_rate: f64,
-    batch: &Batch,
-    config: &Config,
-    huber: &HuberLoss,
-    shape: &NetShape,
-    device: &Device,
-    ad_device: &Device,
-) -> (QNet, f32, f32) {
-    let b = batch.size;
-    // ALGO LOGIC: double-DQN target, no gradient: the online net picks a', the target net scores it.
-    let next = observations_tensor(&batch.next_obs, b, shape, device);
-    let next_actions = online.valid().forward(next.clone()).argmax(1);
-    let next_q = target.forward(next).gather(1, next_actions);
-    let next_q = next_q.into_data().try_to_vec::<f32>().expect("f32 Q-values");
-    let y: Vec<f32> = (0..b).map(|k| batch.rewards[k] + batch.discounts[k] * next_q[k]).collect();
-
-    let obs = observations_tensor(&batch.obs, b, shape, ad_device);
-    let actions =
-        Tensor::<2, Int>::from_data(TensorData::new(batch.actions.clone(), [b, 1]), ad_device);
-    let q_all = online.forward(obs);
-    let q_sa = q_all.clone().gather(1, actions);
-    let y = Tensor::<2>::from_data(TensorData::new(y, [b, 1]), ad_device);
-    let mut loss = huber.forward(q_sa.clone(), y, Reduction::Mean);
-    // DQfD's large-margin term on the rows the teacher labelled (its demonstrations, and with
-    // `label_own_steps` the learner's own steps): the teacher's action leads by the margin.
-    let labelled = batch.labels.iter().filter(|&&l| l != NO_LABEL).count();
-    if labelled > 0 && config.demo_margin_weight > 0.0 {
-        let margins: Vec<f32> = batch
-            .labels
-            .iter()
-            .flat_map(|&l| {
-                (0..NUM_ACTIONS as i64)
-                    .map(move |i| if l == NO_LABEL || i == l { 0.0 } else { config.demo_margin })
-            })
-            .collect();
-        let margins = Tensor::<2>::from_data(TensorData::new(margins, [b, NUM_ACTIONS]), ad_device);
-        let mask: Vec<f32> = batch.labels.iter().map(|&l| (l != NO_LABEL) as u8 as f32).collect();
-        let mask = Tensor::<2>::from_data(TensorData::new(mask, [b, 1]), ad_device);
-        let labels: Vec<i64> = batch.labels.iter().map(|&l| l.max(0)).collect();
-        let labels = Tensor::<2, Int>::from_data(TensorData::new(labels, [b, 1]), ad_device);
-        let q_teacher = q_all.clone().gather(1, labels);
-        let best_other = (q_all + margins).max_dim(1);
-        let margin_loss = ((best_other - q_teacher) * mask).sum().div_scalar(labelled as f32);
-        loss = loss + margin_loss.mul_scalar(config.demo_margin_weight);
-    }
-    let mean_q = q_sa.inner().mean().into_scalar_f32();
-    let loss_value = loss.clone().inner().into_scalar_f32();
-
-    let grads = GradientsParams::from_grads(loss.backward(), &online);
-    let online = optimizer.step(learning_rate, online, grads);
-    (online, loss_value, mean_q)
 }
 
 trait IntoScalarF32 {

@@ -154,15 +154,15 @@ fn invalid_pixels(v: &[f32]) -> Result<InvalidPixels, String> {
 /// `--timing FRAME_AGE_MAX_S,CONTROL_DELAY_MAX_S`: two non-negative times that fit in a step.
 fn timing_of(v: &[f32]) -> Result<Timing, String> {
     match *v {
-        [frame_age_max_s, control_delay_max_s]
-            if (Timing { frame_age_max_s, control_delay_max_s }).fits() =>
-        {
-            Ok(Timing { frame_age_max_s, control_delay_max_s })
-        }
-        _ => Err(format!(
-            "--timing takes FRAME_AGE_MAX_S,CONTROL_DELAY_MAX_S, two times ≥ 0 s that fit in one 0.2 s step together: {v:?}"
-        )),
+        [frame_age_max_s, control_delay_max_s] => Some(Timing { frame_age_max_s, control_delay_max_s }),
+        _ => None,
     }
+    .filter(Timing::fits)
+    .ok_or_else(|| {
+        format!(
+            "--timing takes FRAME_AGE_MAX_S,CONTROL_DELAY_MAX_S, two times ≥ 0 s that fit in one 0.2 s step together: {v:?}"
+        )
+    })
 }
 
 fn main() -> ExitCode {
