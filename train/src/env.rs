@@ -332,6 +332,19 @@ impl NavEnv {
         self.stack.write_observation(obs);
     }
 
+    /// This step's control delay and frame age, s ([`TaskConfig::timing`]; 0, 0 when off), in
+    /// whole physics steps so that the three parts of a step add up to exactly one policy step.
+    fn draw_timing(&mut self) -> (f32, f32) {
+        let t = self.task.timing;
+        if !t.any() {
+            return (0.0, 0.0);
+        }
+        let hz = self.sim.config().physics_hz as f32;
+        let mut draw = |max_s: f32| (self.timing_rng.random::<f32>() * max_s * hz).round() / hz;
+        let delay = draw(t.control_delay_max_s);
+        (delay, draw(t.frame_age_max_s))
+    }
+
     /// Takes a depth frame now and stacks it.
     fn push_frame(&mut self) {
         let frame = self.sim.depth_frame();
@@ -411,23 +424,14 @@ impl Env for NavEnv {
         assert!(action < NUM_ACTIONS, "action index {action} out of range");
         let a = ACTIONS[action];
         let setpoint = Setpoint::body(a.forward_mps, a.yaw_rate_rps, self.altitude_m);
-        let collision = if self.task.timing.any() {
-            // The previous setpoint acts for the delay; the next frame is taken `age` before the
-            // next decision.
-            let t = self.task.timing;
-            let delay = self.timing_rng.random::<f32>() * t.control_delay_max_s;
-            let age = self.timing_rng.random::<f32>() * t.frame_age_max_s;
-            let mut collision = self.sim.step(delay);
-            self.sim.set_setpoint(setpoint);
-            collision = collision.or(self.sim.step(POLICY_PERIOD_S - delay - age));
-            self.push_frame();
-            collision.or(self.sim.step(age))
-        } else {
-            self.sim.set_setpoint(setpoint);
-            let collision = self.sim.step(POLICY_PERIOD_S);
-            self.push_frame();
-            collision
-        };
+        // The previous setpoint acts for the delay; the next frame is taken `age` before the next
+        // decision (both 0 with nominal timing: the setpoint acts at once, the frame ends the step).
+        let (delay, age) = self.draw_timing();
+        let mut collision = self.sim.step(delay);
+        self.sim.set_setpoint(setpoint);
+        collision = collision.or(self.sim.step(POLICY_PERIOD_S - delay - age));
+        self.push_frame();
+        collision = collision.or(self.sim.step(age));
         let p = self.sim.state().position;
         let xy = [p.x, p.y];
         self.stats.distance_m += (xy[0] - self.last_xy[0]).hypot(xy[1] - self.last_xy[1]);
@@ -556,6 +560,8 @@ mod tests {
         let late = Timing { frame_age_max_s: 0.0, control_delay_max_s: 0.1 };
         let (_, xy, _) = fly(late);
         assert_ne!(xy, nominal_xy, "late setpoints change the path");
+        // Both at once: the three parts of each step still add up to 0.2 s (checked in `fly`).
+        fly(Timing { frame_age_max_s: 0.067, control_delay_max_s: 0.03 });
     }
 
     #[test]
