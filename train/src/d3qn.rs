@@ -26,6 +26,7 @@ use burn::nn::loss::{HuberLoss, HuberLossConfig, Reduction};
 use burn::optim::{
     AdamConfig, GradientsParams, ModuleOptimizer, grad_clipping::GradientClippingConfig,
 };
+use burn::tensor::activation::{log_softmax, softmax};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use depthnav_contract::action::argmax;
 use depthnav_contract::{NUM_ACTIONS, ObservationSpec};
@@ -694,6 +695,43 @@ impl Learner {
         let grads = GradientsParams::from_grads(loss.backward(), &online);
         let online = optimizer.step(learning_rate, online, grads);
         (online, loss_value, mean_q)
+    }
+}
+
+impl Learner {
+    /// One gradient step of distillation ([`crate::distill`]) toward `targets`, a teacher's
+    /// Q-values (`NUM_ACTIONS` a row) for `obs`. With `temperature` 0: the Huber loss on every
+    /// action's Q-value. Above 0: Rusu et al.'s KL divergence between the teacher's and the
+    /// student's `softmax(Q / temperature)`, which weighs the differences between actions (the
+    /// choice) and not their level, plus the Huber loss on each row's mean Q, so the outputs stay
+    /// the teacher's Q-values up to the regression error. Returns the new network and the loss.
+    pub fn regress(
+        &mut self,
+        online: QNet,
+        obs: &[f32],
+        targets: &[f32],
+        temperature: f32,
+        learning_rate: f64,
+    ) -> (QNet, f32) {
+        let b = targets.len() / NUM_ACTIONS;
+        let q = online.forward(observations_tensor(obs, b, &self.shape, &self.ad_device));
+        let targets = Tensor::<2>::from_data(
+            TensorData::new(targets.to_vec(), [b, NUM_ACTIONS]),
+            &self.ad_device,
+        );
+        let loss = if temperature > 0.0 {
+            let p_teacher = softmax(targets.clone().div_scalar(temperature), 1);
+            let log_p_teacher = log_softmax(targets.clone().div_scalar(temperature), 1);
+            let log_p_student = log_softmax(q.clone().div_scalar(temperature), 1);
+            let kl = (p_teacher * (log_p_teacher - log_p_student)).sum_dim(1).mean();
+            let level = self.huber.forward(q.mean_dim(1), targets.mean_dim(1), Reduction::Mean);
+            kl + level
+        } else {
+            self.huber.forward(q, targets, Reduction::Mean)
+        };
+        let loss_value = loss.clone().inner().into_scalar_f32();
+        let grads = GradientsParams::from_grads(loss.backward(), &online);
+        (self.optimizer.step(learning_rate, online, grads), loss_value)
     }
 }
 

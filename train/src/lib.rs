@@ -7,6 +7,7 @@
 //! - [`net`]: the dueling Q-network (burn, Flex CPU backend) and its weights as plain arrays.
 //! - [`replay`]: the replay buffer.
 //! - [`d3qn`]: the training loop, top to bottom.
+//! - [`distill`]: one network learns an ensemble's Q-values (policy distillation, DAgger rounds).
 //! - [`checkpoint`]: saving and resuming a run.
 //! - [`onnx`]: writing the policy as ONNX (run by [`depthnav_policy::QNetwork`], as on the drone).
 //! - [`eval`]: the paper's Table 1 on our maps, through the ONNX model (or the baseline).
@@ -18,6 +19,7 @@
 pub mod checkpoint;
 pub mod config;
 pub mod d3qn;
+pub mod distill;
 pub mod env;
 pub mod eval;
 pub mod net;

@@ -63,6 +63,11 @@ enum Command {
         /// The ONNX file to write.
         #[arg(short, long)]
         output: PathBuf,
+        /// Average the checkpoints' weights into one network (stochastic weight averaging,
+        /// Izmailov et al. 2018) instead of averaging their Q-values in an ensemble: the
+        /// snapshots of one run's tail lie close enough for their mean to be a network itself.
+        #[arg(long, requires = "checkpoints")]
+        average: bool,
         /// Also write a JSON of random inputs and the trainer's Q-values for them.
         #[arg(long)]
         golden: Option<PathBuf>,
@@ -114,6 +119,25 @@ enum Command {
         /// The shards' `--out` directories (after the output, without `--out`).
         #[arg(required = true, value_name = "DIR")]
         dirs: Vec<PathBuf>,
+    },
+    /// Teach one network an ensemble's Q-values (policy distillation with DAgger rounds), in the
+    /// worlds of a training config; writes a checkpoint directory for `train export`.
+    Distill {
+        /// The teacher: an ONNX model, usually an ensemble written by `train export A B …`.
+        #[arg(long)]
+        teacher: PathBuf,
+        /// Checkpoints whose weights, averaged, start the student (`train export --average`'s
+        /// mean); none: a fresh network of the config's shape from `--distill-seed`.
+        #[arg(long, value_delimiter = ',')]
+        init: Vec<PathBuf>,
+        /// The training config whose worlds the states come from (task, map, rooms, camera).
+        #[arg(long = "config")]
+        config_file: PathBuf,
+        #[command(flatten)]
+        distill: train::distill::DistillConfig,
+        /// The checkpoint directory to write.
+        #[arg(short, long)]
+        output: PathBuf,
     },
     /// Draw a run's `curves.png` from its CSV logs (also done at the end of `run`).
     Curves {
@@ -176,8 +200,8 @@ fn main() -> ExitCode {
         Command::Run { config_file, resume, quiet, config } => {
             run(*config, config_file, resume, quiet, run_matches.expect("run subcommand"))
         }
-        Command::Export { checkpoints, random_init, output, golden } => {
-            export(&checkpoints, &random_init, &output, golden)
+        Command::Export { checkpoints, random_init, output, average, golden } => {
+            export(&checkpoints, &random_init, &output, average, golden)
         }
         Command::Eval {
             model,
@@ -215,6 +239,9 @@ fn main() -> ExitCode {
             } else {
                 shard::merge_dirs(&out, &dirs).map_err(Into::into)
             }
+        }
+        Command::Distill { teacher, init, config_file, distill, output } => {
+            distill_into(&teacher, &init, &config_file, &distill, &output)
         }
         Command::Curves { run_dir } => {
             let out = run_dir.join("curves.png");
@@ -348,6 +375,7 @@ fn export(
     checkpoints: &[PathBuf],
     random_init: &[u64],
     output: &Path,
+    average: bool,
     golden: Option<PathBuf>,
 ) -> Result<(), AnyError> {
     let device = burn::tensor::Device::flex();
@@ -373,6 +401,11 @@ fn export(
     };
     if let Some((other, _)) = members.iter().find(|(s, _)| *s != shape) {
         return Err(format!("an ensemble needs one architecture: {shape:?} and {other:?}").into());
+    }
+    if average {
+        let averaged = QNet::mean_of(members.iter().map(|(_, net)| net)).expect("members");
+        println!("averaged the weights of {} checkpoints into one network", members.len());
+        members = vec![(shape, averaged)];
     }
     let weights: Vec<_> = members.iter().map(|(_, net)| net.weights(&shape)).collect();
     onnx::export(&weights, output).map_err(|e| format!("writing {}: {e}", output.display()))?;
@@ -408,6 +441,97 @@ fn export(
             .map_err(|e| format!("writing {}: {e}", golden.display()))?;
         println!("wrote {}", golden.display());
     }
+    Ok(())
+}
+
+fn distill_into(
+    teacher: &Path,
+    init: &[PathBuf],
+    config_file: &Path,
+    settings: &train::distill::DistillConfig,
+    output: &Path,
+) -> Result<(), AnyError> {
+    let config = Config::from_toml_file(config_file)?;
+    let shape = config.net_shape();
+    let mut teacher_net = QNetwork::load(teacher, &ObservationSpec::DEFAULT)
+        .map_err(|e| format!("{}: {e}", teacher.display()))?;
+    let device = burn::tensor::Device::flex();
+    device.seed(settings.seed);
+    let mut learner = train::d3qn::Learner::new(&config, device.clone());
+    let mut members = Vec::new();
+    for dir in init {
+        let (member_config, _) = checkpoint::load_meta(dir)?;
+        if member_config.net_shape() != shape {
+            return Err(format!(
+                "{}: another architecture than {}",
+                dir.display(),
+                config_file.display()
+            )
+            .into());
+        }
+        members.push(checkpoint::load_net(dir, "online", &config, &device)?);
+    }
+    // Averaged off the tape, then forked onto the autodiff device as a fresh trainable network.
+    let student = match QNet::mean_of(&members) {
+        Some(mean) => mean.fork(learner.ad_device()).train(),
+        None => QNet::new(&shape, learner.ad_device()),
+    };
+    let world = load_world(&config.train_map)?;
+    let mut envs = (0..config.num_envs)
+        .map(|i| {
+            NavEnv::new(
+                world.clone(),
+                config.task(),
+                ObservationSpec::DEFAULT,
+                settings.seed + i as u64,
+            )
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    println!(
+        "distilling {} into one network ({}) in {}'s worlds: {} rounds of {} states",
+        teacher.display(),
+        if init.is_empty() {
+            "fresh".to_string()
+        } else {
+            format!("from the mean of {} checkpoints", init.len())
+        },
+        config_file.display(),
+        settings.rounds,
+        settings.states_per_round
+    );
+    let clock = Instant::now();
+    let (student, rounds) = train::distill::distill(
+        settings,
+        &mut teacher_net,
+        student,
+        &shape,
+        &mut learner,
+        &mut envs,
+        config.max_steps,
+        |r| {
+            println!(
+                "round {}: {} by the {} ({} episodes, {:.0}% complete); agreement on the new states {:.1}%, \
+                 after training {:.1}% of all; loss {:.4}; {:.0} s",
+                r.round,
+                settings.states_per_round,
+                if r.round == 0 { "teacher" } else { "student" },
+                r.episodes,
+                100.0 * r.success,
+                100.0 * r.agreement_before,
+                100.0 * r.agreement_after,
+                r.loss,
+                clock.elapsed().as_secs_f32()
+            )
+        },
+    )?;
+    let state =
+        checkpoint::RunState { wall_s: clock.elapsed().as_secs_f64(), ..Default::default() };
+    let online = student.valid();
+    checkpoint::save(output, &config, &student, &online, &learner.optimizer, &state)?;
+    let log = output.join("distill.json");
+    let json = serde_json::json!({ "teacher": teacher, "init": init, "config": config_file, "settings": settings, "rounds": rounds });
+    std::fs::write(&log, serde_json::to_string_pretty(&json)?)?;
+    println!("wrote {} (train export {} -o MODEL.onnx)", output.display(), output.display());
     Ok(())
 }
 

@@ -168,6 +168,18 @@ impl QNet {
         self.map(&mut Blend { tau, source: values.0.into_iter() })
     }
 
+    /// The parameter-by-parameter mean of networks of one shape (stochastic weight averaging,
+    /// Izmailov et al. 2018); `None` for no networks. A running mean: after the k-th network the
+    /// mean moves 1/k of the way toward it (a Polyak step with τ = 1/k), so all weigh the same.
+    pub fn mean_of<'a>(nets: impl IntoIterator<Item = &'a QNet>) -> Option<QNet> {
+        let mut nets = nets.into_iter();
+        let mut mean = nets.next()?.clone();
+        for (k, net) in nets.enumerate() {
+            mean = mean.blended_toward(net, 1.0 / (k + 2) as f32);
+        }
+        Some(mean)
+    }
+
     /// The weights as plain arrays, in ONNX layouts.
     pub fn weights(&self, shape: &NetShape) -> NetWeights {
         let flat = |t: Tensor<1>| t.into_data().try_to_vec::<f32>().expect("f32 parameters");
@@ -272,5 +284,26 @@ mod tests {
         }
         let copied = QNet::new(&shape, &device).blended_toward(&b, 1.0).weights(&shape);
         assert_eq!(copied.convs[2].weight, wb.convs[2].weight);
+    }
+
+    #[test]
+    fn the_mean_of_networks_is_each_parameters_mean() {
+        let device = Device::default();
+        let shape = NetShape::for_spec(&ObservationSpec::DEFAULT, [4, 4, 4], 8);
+        let nets: Vec<QNet> = (0..3).map(|_| QNet::new(&shape, &device)).collect();
+        let mean = QNet::mean_of(&nets).expect("three networks").weights(&shape);
+        let each: Vec<NetWeights> = nets.iter().map(|n| n.weights(&shape)).collect();
+        let columns = [
+            (&mean.hidden.weight, each.iter().map(|w| &w.hidden.weight).collect::<Vec<_>>()),
+            (&mean.convs[1].bias, each.iter().map(|w| &w.convs[1].bias).collect()),
+            (&mean.value.weight, each.iter().map(|w| &w.value.weight).collect()),
+        ];
+        for (mean, members) in columns {
+            for (i, m) in mean.iter().enumerate() {
+                let expected = members.iter().map(|w| w[i]).sum::<f32>() / 3.0;
+                assert!((m - expected).abs() < 1e-6, "{m} vs {expected}");
+            }
+        }
+        assert!(QNet::mean_of(std::iter::empty::<&QNet>()).is_none());
     }
 }

@@ -243,3 +243,56 @@ fn the_large_margin_term_teaches_the_teachers_action() {
     assert_eq!(argmax(&q), Some(4), "{q:?}");
     assert!(lead > 0.5, "the demonstrated action leads by {lead}: {q:?}");
 }
+
+#[test]
+fn distillation_teaches_the_teachers_q_values() {
+    use train::distill::{DistillConfig, distill};
+    let _flex = flex_rng();
+    let config = small_config(0);
+    let shape = config.net_shape();
+    let device = Device::flex();
+    // The teacher: a network of its own, run through tract from its ONNX file as `train distill`
+    // runs an ensemble.
+    device.seed(3);
+    let teacher_net = train::net::QNet::new(&shape, &device);
+    let dir = std::env::temp_dir().join(format!("train-distill-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("teacher.onnx");
+    train::onnx::export(&[teacher_net.weights(&shape)], &path).unwrap();
+    let mut teacher = depthnav_policy::QNetwork::load(&path, &ObservationSpec::DEFAULT).unwrap();
+
+    device.seed(4);
+    let mut learner = d3qn::Learner::new(&config, device.clone());
+    let student = train::net::QNet::new(&shape, learner.ad_device());
+    let mut envs: Vec<TwoPictures> = (0..2).map(TwoPictures::new).collect();
+    let settings = DistillConfig {
+        rounds: 2,
+        states_per_round: 256,
+        epsilon: 0.1,
+        epochs: 8,
+        batch_size: 32,
+        temperature: 0.0,
+        learning_rate: 1e-3,
+        seed: 5,
+    };
+    let mut seen = Vec::new();
+    let (student, rounds) =
+        distill(&settings, &mut teacher, student, &shape, &mut learner, &mut envs, 8, |r| {
+            seen.push(r.round)
+        })
+        .unwrap();
+    assert_eq!(seen, [0, 1], "every round reported as it ends");
+    assert_eq!(rounds[1].agreement_after, 1.0, "{rounds:?}");
+    assert!(rounds[1].loss < rounds[0].loss, "{rounds:?}");
+    use burn::module::Module;
+    let student = student.valid();
+    for level in [0.2f32, 0.9] {
+        let obs = vec![level; shape.input_len()];
+        let want = teacher.q_values(&obs).unwrap();
+        let got = student.forward(observations_tensor(&obs, 1, &shape, &device));
+        let got = got.into_data().try_to_vec::<f32>().unwrap();
+        let worst = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+        assert!(worst < 0.05, "picture {level}: student {got:?}, teacher {want:?}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

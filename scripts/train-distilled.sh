@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# One network distilled from three seeds of the shipped recipe, from step 0 in one command
+# (docs/training.md, "Seeds, ensembles and one network"; a candidate, not the shipped model):
+#   1. the D3QN recipe train/configs/d3qn-oracle-mixed.toml with seeds 1, 2 and 3, two runs at a
+#      time (each ≈ 22-26 min on one core of this 2-core machine);
+#   2. the teacher: one ONNX ensemble of every run's last four snapshots (90k-120k), Q averaged;
+#   3. one network distilled from it (`train distill`, DAgger rounds), started from the weight
+#      mean of seed 1's four snapshots;
+#   4. that network exported to OUT (default runs/distilled/d3qn.onnx).
+# Results under runs/distilled/ (about 75 min here). Runs are deterministic from their seeds on
+# one binary. `scripts/measure.sh OUT` then gives every figure of the model card.
+#
+#   scripts/train-distilled.sh [OUT.onnx]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/depthnav-target}"
+cargo build --release -p train
+out_dir=runs/distilled
+mkdir -p "$out_dir/bin"
+# A copy of the binary, so a rebuild during the hour does not change the runs under way.
+T="$out_dir/bin/train"
+cp "$CARGO_TARGET_DIR/release/train" "$T"
+OUT="${1:-$out_dir/d3qn.onnx}"
+CONFIG=train/configs/d3qn-oracle-mixed.toml
+SEEDS=(1 2 3)
+TAIL=(90000 100000 110000 120000)
+
+train_seed() {
+  local seed=$1
+  "$T" run --config "$CONFIG" --seed "$seed" --exp-name "distilled_s$seed" --runs-dir "$out_dir" \
+    --quiet > "$out_dir/seed$seed.log" 2>&1
+  echo "seed $seed done: $(ls -d "$out_dir"/distilled_s"$seed"__*)"
+}
+
+# Two runs at a time: one per core.
+running=0
+for seed in "${SEEDS[@]}"; do
+  if ls -d "$out_dir"/distilled_s"$seed"__*/summary.json > /dev/null 2>&1; then
+    echo "seed $seed already trained"
+    continue
+  fi
+  echo "training seed $seed (log: $out_dir/seed$seed.log)"
+  train_seed "$seed" &
+  running=$((running + 1))
+  if (( running == 2 )); then
+    wait -n
+    running=$((running - 1))
+  fi
+done
+wait
+
+members=()
+for seed in "${SEEDS[@]}"; do
+  run=$(ls -d "$out_dir"/distilled_s"$seed"__* | tail -n 1)
+  for step in "${TAIL[@]}"; do
+    members+=("$run/snapshots/step-$step")
+  done
+done
+"$T" export "${members[@]}" -o "$out_dir/teacher.onnx"
+
+first=$(ls -d "$out_dir"/distilled_s"${SEEDS[0]}"__* | tail -n 1)
+init=$(printf "$first/snapshots/step-%s," "${TAIL[@]}")
+"$T" distill --teacher "$out_dir/teacher.onnx" --init "${init%,}" --config "$CONFIG" \
+  -o "$out_dir/student" | tee "$out_dir/distill.log"
+"$T" export "$out_dir/student" -o "$OUT"
+echo "wrote $OUT"
