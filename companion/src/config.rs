@@ -35,6 +35,12 @@ pub struct Args {
     #[serde(skip)]
     pub config: Option<PathBuf>,
 
+    /// What to log to stderr: a tracing filter, such as `info` or `companion=debug,info`
+    /// [default: $RUST_LOG, else info]. A flag only, not a key of the file.
+    #[arg(long, value_name = "FILTER")]
+    #[serde(skip)]
+    pub log: Option<String>,
+
     /// Autopilot link: tcpout:HOST:PORT, udpin:IP:PORT, udpout:HOST:PORT or serial:DEVICE:BAUD
     /// [default: tcpout:127.0.0.1:5762, the SITL's companion port].
     #[arg(long)]
@@ -226,6 +232,7 @@ impl Args {
     pub fn overridden_by(self, over: Args) -> Args {
         Args {
             config: over.config.or(self.config),
+            log: over.log.or(self.log),
             mavlink: over.mavlink.or(self.mavlink),
             depth_listen: over.depth_listen.or(self.depth_listen),
             replay: over.replay.or(self.replay),

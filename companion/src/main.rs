@@ -17,17 +17,22 @@ extern "C" fn request_shutdown(_signal: i32) {
 }
 
 fn main() -> ExitCode {
-    let settings = match Args::load(Args::parse()) {
+    let args = Args::parse();
+    if let Err(message) = depthnav_contract::logging::init(args.log.as_deref()) {
+        eprintln!("companion: {message}");
+        return ExitCode::from(2);
+    }
+    let settings = match Args::load(args) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("companion: {e}");
+            tracing::error!("companion: {e}");
             return ExitCode::from(2);
         }
     };
     install_signal_handlers();
     match run(&settings, &SHUTDOWN) {
         Ok(summary) => {
-            eprintln!(
+            tracing::info!(
                 "companion: stopped after {} decisions, {} stops; {} frames, {} dropped ({} truncated); {} messages not sent",
                 summary.steps,
                 summary.stops,
@@ -39,11 +44,11 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e @ StartError::Model(_)) => {
-            eprintln!("companion: refusing to start: {e}");
+            tracing::error!("companion: refusing to start: {e}");
             ExitCode::from(3)
         }
         Err(e) => {
-            eprintln!("companion: cannot start: {e}");
+            tracing::error!("companion: cannot start: {e}");
             ExitCode::from(4)
         }
     }

@@ -68,7 +68,7 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
     let spec = ObservationSpec::DEFAULT;
     let mut network = QNetwork::load(&settings.model, &spec)?;
     let (input, output) = network.io_names();
-    eprintln!(
+    tracing::info!(
         "companion: model {} loaded ({input} -> {output}, {} nodes after optimisation)",
         settings.model.display(),
         network.node_count()
@@ -85,26 +85,26 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                     .map_err(io_err(format!("recording {}", path.display())))?
                     .with_max_bytes(settings.record_max_bytes);
                 match settings.record_max_bytes {
-                    Some(max) => eprintln!(
+                    Some(max) => tracing::info!(
                         "companion: recording depth frames to {} (up to {} MB)",
                         recorder.path().display(),
                         max / 1_000_000
                     ),
-                    None => eprintln!(
+                    None => tracing::info!(
                         "companion: recording depth frames to {} (no size cap)",
                         recorder.path().display()
                     ),
                 }
                 udp = udp.record_to(recorder);
             }
-            eprintln!(
+            tracing::info!(
                 "companion: depth frames on udp {}",
                 udp.local_addr().map_err(io_err("depth source"))?
             );
             Box::new(udp)
         }
         DepthInput::Replay { path, speed } => {
-            eprintln!("companion: replaying {} at {speed}x", path.display());
+            tracing::info!("companion: replaying {} at {speed}x", path.display());
             Box::new(
                 ReplaySource::open(path, *speed)
                     .map_err(io_err(format!("replay {}", path.display())))?,
@@ -116,7 +116,7 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
             let path = expand_start(template, started);
             let log = DecisionLog::create(&path)
                 .map_err(io_err(format!("decision log {}", path.display())))?;
-            eprintln!("companion: decision log {}", log.path().display());
+            tracing::info!("companion: decision log {}", log.path().display());
             Some(log)
         }
         None => None,
@@ -124,9 +124,11 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
     let (mut writer, events) =
         link::open(&settings.mavlink, settings.system_id, settings.component_id)
             .map_err(io_err(format!("mavlink {}", settings.mavlink)))?;
-    eprintln!(
+    tracing::info!(
         "companion: autopilot link {} as {}/{}",
-        settings.mavlink, settings.system_id, settings.component_id
+        settings.mavlink,
+        settings.system_id,
+        settings.component_id
     );
 
     let start = Instant::now();
@@ -136,7 +138,7 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
     let mut check_config = settings.checks;
     if !source.is_live() && check_config.max_frame_age_s > 0.0 {
         // A recording's timestamps are from its flight: age means nothing on replay.
-        eprintln!("companion: replay: frame age not checked");
+        tracing::info!("companion: replay: frame age not checked");
         check_config.max_frame_age_s = 0.0;
     }
     let mut checks = DepthChecks::new(check_config);
@@ -163,7 +165,13 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                      next_stop: &mut Instant| {
         let Some(change) = change else { return };
         let (severity, text) = change.announcement(frame_timeout_s);
-        eprintln!("companion: {:?} -> {:?}: {text}", change.from, change.to);
+        // One line, `companion: FROM -> TO: TEXT`, no fields after it: scripts/soak.py parses it.
+        // The level follows the STATUSTEXT's severity (MAV_SEVERITY_WARNING and worse: warn).
+        if severity <= 4 {
+            tracing::warn!("companion: {:?} -> {:?}: {text}", change.from, change.to);
+        } else {
+            tracing::info!("companion: {:?} -> {:?}: {text}", change.from, change.to);
+        }
         writer.send(&messages::statustext(severity, &text));
         stack.clear();
         pacer.reset();
@@ -189,8 +197,8 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                     }
                     autopilot.on_message(&header, &msg, Instant::now())
                 }
-                LinkEvent::Up(name) => eprintln!("companion: link up ({name})"),
-                LinkEvent::Down(why) => eprintln!("companion: link down ({why}), retrying"),
+                LinkEvent::Up(name) => tracing::info!("companion: link up ({name})"),
+                LinkEvent::Down(why) => tracing::warn!("companion: link down ({why}), retrying"),
             }
         }
         if let Some(target) = autopilot.target
@@ -246,7 +254,7 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
         if now >= next_status {
             let s = source.stats();
             let l = writer.stats();
-            eprintln!(
+            tracing::info!(
                 "companion: {:?}; autopilot {}; steps {}, stops {}; frames {} ok {} bad; link sent {}, not sent {}, broken {}",
                 supervisor.state(),
                 autopilot.describe(),
@@ -269,7 +277,7 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
             Ok(e) => e,
             Err(e) => {
                 // A source that fails is a stream that stopped: the frame timeout handles it.
-                eprintln!("companion: depth source error: {e}");
+                tracing::warn!(error = %e, "companion: depth source error");
                 std::thread::sleep(POLL);
                 continue;
             }
@@ -292,7 +300,11 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                     continue;
                 }
                 if let Err(e) = stack.push_image(&received.frame.image) {
-                    eprintln!("companion: frame {} unusable: {e}", received.frame.counter);
+                    tracing::warn!(
+                        frame = received.frame.counter,
+                        error = %e,
+                        "companion: frame unusable"
+                    );
                     let out = supervisor.handle(Event::BadFrame("size"), seconds(Instant::now()));
                     on_change(out.change, &mut writer, &mut stack, &mut pacer, &mut next_stop);
                     continue;
@@ -305,7 +317,11 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                     Ok(q) if q.iter().all(|v| v.is_finite()) => argmax(&q).map(|a| (a, q)),
                     Ok(_) => None,
                     Err(e) => {
-                        eprintln!("companion: {e}");
+                        tracing::warn!(
+                            frame = received.frame.counter,
+                            error = %e,
+                            "companion: inference failed"
+                        );
                         None
                     }
                 };
@@ -334,7 +350,10 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                         capture_to_setpoint_us,
                     };
                     if let Err(e) = l.write(&decision) {
-                        eprintln!("companion: decision log: {e} (logging stopped)");
+                        tracing::error!(
+                            error = %e,
+                            "companion: decision log not written (logging stopped)"
+                        );
                         log = None;
                     }
                 }
@@ -344,14 +363,14 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                 }
             }
             SourceEvent::Invalid(e) => {
-                eprintln!("companion: dropped depth frame: {e}");
+                tracing::warn!(reason = e.kind(), error = %e, "companion: dropped depth frame");
                 let out = supervisor.handle(Event::BadFrame(e.kind()), seconds(Instant::now()));
                 on_change(out.change, &mut writer, &mut stack, &mut pacer, &mut next_stop);
             }
             SourceEvent::Timeout => {}
             SourceEvent::End => {
                 if !replay_ended {
-                    eprintln!("companion: replay finished");
+                    tracing::info!("companion: replay finished");
                     replay_ended = true;
                 }
             }
@@ -367,11 +386,11 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
     }
     // The writer thread sends the last stop before the process exits.
     if !writer.flush(Duration::from_secs(1)) {
-        eprintln!("companion: link: the last messages were not written within 1 s");
+        tracing::warn!("companion: link: the last messages were not written within 1 s");
     }
     summary.frames = source.stats();
     summary.link = writer.stats();
-    eprintln!("companion: link: {}", summary.link);
+    tracing::info!("companion: link: {}", summary.link);
     Ok(summary)
 }
 

@@ -16,8 +16,6 @@
 //! where the TD loss alone has no opinion; the TD loss still decides where the agent's own
 //! experience shows better.
 
-use std::fs::File;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -30,7 +28,6 @@ use burn::tensor::activation::{log_softmax, softmax};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use depthnav_contract::action::argmax;
 use depthnav_contract::{NUM_ACTIONS, ObservationSpec};
-use indicatif::{ProgressBar, ProgressStyle};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -40,6 +37,7 @@ use crate::config::{Config, Teacher};
 use crate::env::Env;
 use crate::net::{NetShape, QNet, observations_tensor};
 use crate::oracle::Oracle;
+use crate::progress::{Logs, Progress, Rates};
 use crate::reactive::{Reactive, ReactiveParams};
 use crate::replay::{Batch, NO_LABEL, NStepQueue, ReplayBuffer};
 
@@ -92,27 +90,6 @@ pub struct Summary {
     pub wall_s: f64,
     /// The last periodic evaluation, per map.
     pub last_eval: Vec<EvalPoint>,
-}
-
-/// Buffered CSV logs of a run (appended, so a resumed run continues them).
-struct Logs {
-    episodes: File,
-    updates: File,
-    eval: File,
-}
-
-fn open_log(dir: &Path, name: &str, header: &str) -> Result<File, TrainError> {
-    let path = dir.join(name);
-    let fresh = !path.exists();
-    let mut f = File::options()
-        .create(true)
-        .append(true)
-        .open(&path)
-        .map_err(|source| TrainError::Io { path: path.clone(), source })?;
-    if fresh {
-        writeln!(f, "{header}").map_err(|source| TrainError::Io { path, source })?;
-    }
-    Ok(f)
 }
 
 /// Greedy actions for `n` observations under `net` (no gradient).
@@ -291,87 +268,32 @@ pub fn train<E: Env>(
     // TRY NOT TO MODIFY: seeding, devices, networks, optimizer
     let device = Device::flex();
     device.seed(config.seed);
-    let mut learner = Learner::new(config, device.clone());
-    let ad_device = learner.ad_device().clone();
     let shape = config.net_shape();
     let obs_len = shape.input_len();
-    let (mut online, mut target, mut state) = match resume {
-        Some(dir) => {
-            let (_, state) = checkpoint::load_meta(dir)?;
-            let online = checkpoint::load_net(dir, "online", config, &ad_device)?;
-            let target = checkpoint::load_net(dir, "target", config, &device)?;
-            learner.optimizer = checkpoint::load_optimizer(dir, learner.optimizer)?;
-            (online, target, state)
-        }
-        None => {
-            let online = QNet::new(&shape, &ad_device);
-            let target = online.valid();
-            (online, target, RunState::default())
-        }
-    };
+    let (mut learner, mut online, mut target, mut state) =
+        start_or_resume(config, resume, device.clone())?;
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ state.global_step as u64);
     let mut replay = ReplayBuffer::new(config.buffer_size, obs_len);
     let mut batch = Batch::new(config.batch_size, obs_len);
-    let demos = if config.demo_episodes > 0 {
-        let clock = Instant::now();
-        let (demos, success) = collect_demonstrations(&mut envs, config);
-        println!(
-            "demonstrations: {} episodes of the {} teacher, {} transitions, {:.0}% complete, {:.1} s",
-            config.demo_episodes,
-            config.teacher,
-            demos.len(),
-            100.0 * success,
-            clock.elapsed().as_secs_f32()
-        );
-        Some(demos)
-    } else {
-        None
-    };
+    let demos = (config.demo_episodes > 0).then(|| demonstrations(&mut envs, config));
     let tutor = config.label_own_steps.then(|| Tutor::of(config));
     let mut n_step: Vec<NStepQueue> =
         (0..envs.len()).map(|_| NStepQueue::new(config.n_step, config.gamma)).collect();
-    let mut logs = Logs {
-        episodes: open_log(
-            run_dir,
-            "episodes.csv",
-            "global_step,episode,return,length,success,distance_m,fast_share,epsilon",
-        )?,
-        updates: open_log(
-            run_dir,
-            "updates.csv",
-            "global_step,update,loss,mean_q,updates_per_s,env_steps_per_s",
-        )?,
-        eval: open_log(run_dir, "eval.csv", "global_step,map,success_rate,mean_steps,mean_return")?,
-    };
+    let mut logs = Logs::open(run_dir)?;
 
-    // ALGO LOGIC: DQfD pre-training, on the demonstrations alone (not again on a resume).
     if let Some(demos) = demos.as_ref().filter(|_| state.updates == 0) {
-        let clock = Instant::now();
-        let target_every = (config.target_network_frequency / config.train_frequency).max(1);
-        for u in 0..config.pretrain_updates {
-            demos.sample(&mut rng, &mut batch);
-            batch.shift_randomly(&mut rng, shape.height, shape.width, config.shift_px);
-            let (loss, mean_q);
-            (online, loss, mean_q) =
-                learner.update(online, &target, config.learning_rate, &batch, config);
-            state.updates += 1;
-            if (u + 1) % target_every == 0 {
-                target = target_update(target, &online.valid(), config.tau);
-            }
-            if state.updates % 100 == 0 {
-                let rate = state.updates as f32 / clock.elapsed().as_secs_f32();
-                writeln!(logs.updates, "0,{},{loss:.5},{mean_q:.3},{rate:.2},0", state.updates)
-                    .map_err(io(run_dir))?;
-            }
-            if show_progress && (u + 1) % 1000 == 0 {
-                println!(
-                    "pre-training {}/{} loss {loss:.3} q {mean_q:.1}",
-                    u + 1,
-                    config.pretrain_updates
-                );
-            }
-        }
-        target = online.valid();
+        (online, target) = pretrain(
+            &mut learner,
+            online,
+            target,
+            demos,
+            &mut batch,
+            &mut rng,
+            config,
+            &mut state,
+            &mut logs,
+            show_progress,
+        )?;
     }
 
     let n_envs = envs.len();
@@ -382,27 +304,13 @@ pub fn train<E: Env>(
         env.reset(&mut rng, &mut obs[i * obs_len..(i + 1) * obs_len]);
     }
     let learning_restarts_at = state.global_step + config.learning_starts;
-    let started = Instant::now();
-    let wall_before = state.wall_s;
+    let (started, wall_before) = (Instant::now(), state.wall_s);
+    let wall = || wall_before + started.elapsed().as_secs_f64();
     let mut last_checkpoint = Instant::now();
-    let mut last_line = Instant::now();
-    let mut recent: Vec<(f32, bool)> = Vec::new(); // (return, success) of the last 20 episodes
     let mut last_eval = Vec::new();
     let (mut last_loss, mut last_q) = (f32::NAN, f32::NAN);
-    let mut rate_clock = (Instant::now(), state.global_step, state.updates);
-    let (mut updates_per_s, mut steps_per_s) = (0.0f32, 0.0f32);
-
-    let bar = if show_progress {
-        ProgressBar::new(config.total_steps as u64)
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} eta {eta} {msg}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    bar.set_position(state.global_step as u64);
+    let mut progress =
+        Progress::new(show_progress, state.global_step, state.updates, config.total_steps);
 
     while state.global_step < config.total_steps {
         // ALGO LOGIC: epsilon-greedy action for every world, one network pass for all
@@ -435,27 +343,10 @@ pub fn train<E: Env>(
                 out.truncated,
             );
             if out.terminated || out.truncated {
-                let s = env.stats();
-                let success = s.success(config.max_steps);
+                let success = env.stats().success(config.max_steps);
                 state.episodes += 1;
-                let fast = s.fast_steps as f32 / s.steps.max(1) as f32;
-                writeln!(
-                    logs.episodes,
-                    "{},{},{:.3},{},{},{:.2},{:.3},{:.4}",
-                    state.global_step,
-                    state.episodes,
-                    s.return_,
-                    s.steps,
-                    success as u8,
-                    s.distance_m,
-                    fast,
-                    epsilon
-                )
-                .map_err(io(run_dir))?;
-                recent.push((s.return_, success));
-                if recent.len() > 20 {
-                    recent.remove(0);
-                }
+                logs.episode(state.global_step, state.episodes, env.stats(), success, epsilon)?;
+                progress.episode(env.stats().return_, success);
                 env.reset(&mut rng, &mut next_obs[range]);
             }
         }
@@ -463,6 +354,7 @@ pub fn train<E: Env>(
         std::mem::swap(&mut obs, &mut next_obs);
         let step_before = state.global_step;
         state.global_step += n_envs;
+        let crossed = |every: usize| state.global_step / every != step_before / every;
 
         // ALGO LOGIC: training
         if state.global_step > learning_restarts_at && replay.len() >= config.batch_size {
@@ -471,36 +363,30 @@ pub fn train<E: Env>(
             for _ in 0..due {
                 sample_batch(&mut rng, &replay, demos.as_ref(), config.demo_share, &mut batch);
                 batch.shift_randomly(&mut rng, shape.height, shape.width, config.shift_px);
-                let (loss, mean_q);
                 let learning_rate = config.learning_rate_at(state.global_step);
-                (online, loss, mean_q) =
+                (online, last_loss, last_q) =
                     learner.update(online, &target, learning_rate, &batch, config);
                 state.updates += 1;
-                (last_loss, last_q) = (loss, mean_q);
                 if state.updates % 100 == 0 {
-                    writeln!(
-                        logs.updates,
-                        "{},{},{:.5},{:.3},{:.2},{:.1}",
-                        state.global_step, state.updates, loss, mean_q, updates_per_s, steps_per_s
-                    )
-                    .map_err(io(run_dir))?;
+                    logs.update(
+                        state.global_step,
+                        state.updates,
+                        last_loss,
+                        last_q,
+                        progress.rates,
+                    )?;
                 }
             }
             // Target update, once per `target_network_frequency` steps (hard unless `tau` < 1).
-            if state.global_step / config.target_network_frequency
-                != step_before / config.target_network_frequency
-            {
+            if crossed(config.target_network_frequency) {
                 target = target_update(target, &online.valid(), config.tau);
             }
         }
 
-        // Periodic evaluation.
-        if config.eval_every > 0
-            && !eval_envs.is_empty()
-            && state.global_step / config.eval_every != step_before / config.eval_every
-        {
+        if config.eval_every > 0 && !eval_envs.is_empty() && crossed(config.eval_every) {
+            let online = online.valid();
             last_eval = evaluate(
-                &online.valid(),
+                &online,
                 &mut eval_envs,
                 config.eval_episodes,
                 config.seed,
@@ -508,78 +394,31 @@ pub fn train<E: Env>(
                 &shape,
                 &device,
             );
-            for p in &last_eval {
-                writeln!(
-                    logs.eval,
-                    "{},{},{:.3},{:.1},{:.2}",
-                    p.global_step, p.map, p.success_rate, p.mean_steps, p.mean_return
-                )
-                .map_err(io(run_dir))?;
-            }
-            // Keep the best policy on the first `best_on` eval maps: greedy Q-learning policies
-            // swing. Chosen on the training map (and held-out random rooms) only, so the unseen
-            // maps stay unseen.
-            let judged = &last_eval[..config.best_on.clamp(1, last_eval.len())];
-            let n = judged.len() as f32;
-            let score =
-                judged.iter().map(|p| p.success_rate + p.mean_steps * 1e-6).sum::<f32>() / n;
-            state.wall_s = wall_before + started.elapsed().as_secs_f64();
-            let improved = state.best_score.is_none_or(|best| score > best);
-            if improved {
-                state.best_score = Some(score);
-            }
-            let save = |dir: PathBuf| {
-                let online = online.valid();
-                checkpoint::save(&dir, config, &online, &target, &learner.optimizer, &state)
-            };
-            if improved {
-                save(run_dir.join("checkpoint_best"))?;
-            }
-            if config.keep_snapshots {
-                save(run_dir.join("snapshots").join(format!("step-{}", state.global_step)))?;
-            }
+            logs.evaluation(&last_eval)?;
+            state.wall_s = wall();
+            keep_if_best(run_dir, config, &online, &target, &learner, &mut state, &last_eval)?;
         }
 
-        // Live figures, about once a second.
-        let (t0, s0, u0) = rate_clock;
-        let dt = t0.elapsed().as_secs_f32();
-        if dt >= 1.0 {
-            steps_per_s = (state.global_step - s0) as f32 / dt;
-            updates_per_s = (state.updates - u0) as f32 / dt;
-            rate_clock = (Instant::now(), state.global_step, state.updates);
-            let n = recent.len().max(1) as f32;
-            let mean_ret = recent.iter().map(|r| r.0).sum::<f32>() / n;
-            let succ = recent.iter().filter(|r| r.1).count() as f32 / n;
-            let eval: String = last_eval
-                .iter()
-                .map(|p| format!(" eval{}={:.0}%", p.map, 100.0 * p.success_rate))
-                .collect();
-            let figures = format!(
-                "ep {} ret {mean_ret:.1} succ {:.0}% eps {epsilon:.2} loss {last_loss:.3} q {last_q:.1} upd/s {updates_per_s:.1} sps {steps_per_s:.0}{eval}",
-                state.episodes,
-                100.0 * succ
-            );
-            // A log file gets no progress bar: a plain line every 30 s instead.
-            if show_progress && bar.is_hidden() && last_line.elapsed().as_secs() >= 30 {
-                println!("step {}/{} {figures}", state.global_step, config.total_steps);
-                last_line = Instant::now();
-            }
-            bar.set_message(figures);
-            bar.set_position(state.global_step as u64);
-        }
+        progress.tick(
+            state.global_step,
+            state.updates,
+            state.episodes,
+            epsilon,
+            last_loss,
+            last_q,
+            &last_eval,
+        );
 
         // Checkpoint on a wall-clock period.
         if last_checkpoint.elapsed().as_secs() >= config.checkpoint_every_s {
-            state.wall_s = wall_before + started.elapsed().as_secs_f64();
+            state.wall_s = wall();
             save_run(run_dir, config, &online.valid(), &target, &learner.optimizer, &state)?;
-            for f in [&mut logs.episodes, &mut logs.updates, &mut logs.eval] {
-                f.flush().map_err(io(run_dir))?;
-            }
+            logs.flush()?;
             last_checkpoint = Instant::now();
         }
     }
-    bar.finish();
-    state.wall_s = wall_before + started.elapsed().as_secs_f64();
+    progress.finish();
+    state.wall_s = wall();
     save_run(run_dir, config, &online.valid(), &target, &learner.optimizer, &state)?;
     Ok(Summary {
         run_dir: run_dir.to_path_buf(),
@@ -589,6 +428,116 @@ pub fn train<E: Env>(
         wall_s: state.wall_s,
         last_eval,
     })
+}
+
+/// The learner, the online and target networks and the counters: fresh, or as a checkpoint left
+/// them (with Adam's state).
+fn start_or_resume(
+    config: &Config,
+    resume: Option<&Path>,
+    device: Device,
+) -> Result<(Learner, QNet, QNet, RunState), TrainError> {
+    let mut learner = Learner::new(config, device.clone());
+    let Some(dir) = resume else {
+        let online = QNet::new(&config.net_shape(), learner.ad_device());
+        let target = online.valid();
+        return Ok((learner, online, target, RunState::default()));
+    };
+    let (_, state) = checkpoint::load_meta(dir)?;
+    let online = checkpoint::load_net(dir, "online", config, learner.ad_device())?;
+    let target = checkpoint::load_net(dir, "target", config, &device)?;
+    learner.optimizer = checkpoint::load_optimizer(dir, learner.optimizer)?;
+    Ok((learner, online, target, state))
+}
+
+/// The teacher's demonstrations ([`collect_demonstrations`]), with a line saying what they are.
+fn demonstrations<E: Env>(envs: &mut [E], config: &Config) -> ReplayBuffer {
+    let clock = Instant::now();
+    let (demos, success) = collect_demonstrations(envs, config);
+    println!(
+        "demonstrations: {} episodes of the {} teacher, {} transitions, {:.0}% complete, {:.1} s",
+        config.demo_episodes,
+        config.teacher,
+        demos.len(),
+        100.0 * success,
+        clock.elapsed().as_secs_f32()
+    );
+    demos
+}
+
+/// ALGO LOGIC: DQfD's pre-training, `pretrain_updates` updates on the demonstrations alone (a
+/// fresh run only), the target network refreshed on the run's schedule; returns the online and
+/// the target network, which starts the run as a copy of the online one.
+#[allow(clippy::too_many_arguments)]
+fn pretrain(
+    learner: &mut Learner,
+    mut online: QNet,
+    mut target: QNet,
+    demos: &ReplayBuffer,
+    batch: &mut Batch,
+    rng: &mut ChaCha8Rng,
+    config: &Config,
+    state: &mut RunState,
+    logs: &mut Logs,
+    show_progress: bool,
+) -> Result<(QNet, QNet), TrainError> {
+    let shape = config.net_shape();
+    let clock = Instant::now();
+    let target_every = (config.target_network_frequency / config.train_frequency).max(1);
+    for u in 0..config.pretrain_updates {
+        demos.sample(rng, batch);
+        batch.shift_randomly(rng, shape.height, shape.width, config.shift_px);
+        let (loss, mean_q);
+        (online, loss, mean_q) =
+            learner.update(online, &target, config.learning_rate, batch, config);
+        state.updates += 1;
+        if (u + 1) % target_every == 0 {
+            target = target_update(target, &online.valid(), config.tau);
+        }
+        if state.updates.is_multiple_of(100) {
+            let updates_per_s = state.updates as f32 / clock.elapsed().as_secs_f32();
+            logs.update(0, state.updates, loss, mean_q, Rates { updates_per_s, steps_per_s: 0.0 })?;
+        }
+        if show_progress && (u + 1) % 1000 == 0 {
+            println!(
+                "pre-training {}/{} loss {loss:.3} q {mean_q:.1}",
+                u + 1,
+                config.pretrain_updates
+            );
+        }
+    }
+    let target = online.valid();
+    Ok((online, target))
+}
+
+/// Keeps the best policy on the first `best_on` eval maps as `checkpoint_best` (greedy
+/// Q-learning policies swing; chosen on the training map and held-out rooms only, so the unseen
+/// maps stay unseen), and with `keep_snapshots` every evaluated one as `snapshots/step-N`.
+fn keep_if_best(
+    run_dir: &Path,
+    config: &Config,
+    online: &QNet,
+    target: &QNet,
+    learner: &Learner,
+    state: &mut RunState,
+    last_eval: &[EvalPoint],
+) -> Result<(), TrainError> {
+    let judged = &last_eval[..config.best_on.clamp(1, last_eval.len())];
+    let n = judged.len() as f32;
+    let score = judged.iter().map(|p| p.success_rate + p.mean_steps * 1e-6).sum::<f32>() / n;
+    let improved = state.best_score.is_none_or(|best| score > best);
+    if improved {
+        state.best_score = Some(score);
+    }
+    let save =
+        |dir: PathBuf| checkpoint::save(&dir, config, online, target, &learner.optimizer, state);
+    if improved {
+        save(run_dir.join("checkpoint_best"))?;
+    }
+    if config.keep_snapshots {
+        save(run_dir.join("snapshots").join(format!("step-{}", state.global_step)))?;
+    }
+    Ok(())
 }
 
 /// Writes the run's resumable checkpoint, `run_dir/checkpoint`.

@@ -13,6 +13,7 @@
 //! - [`eval`]: the paper's Table 1 on our maps, through the ONNX model (or the baseline).
 //! - [`reactive`]: the classical baseline, a hand-written reactive rule.
 //! - [`oracle`]: a privileged planner (sees the map), the teacher and the ceiling.
+//! - [`progress`]: a run's CSV logs and live figures.
 //! - [`plot`]: training curves and their CSV.
 #![warn(missing_docs)]
 
@@ -26,5 +27,6 @@ pub mod net;
 pub mod onnx;
 pub mod oracle;
 pub mod plot;
+pub mod progress;
 pub mod reactive;
 pub mod replay;

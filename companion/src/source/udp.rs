@@ -98,10 +98,11 @@ impl DepthSource for UdpSource {
 fn record(recorder: &mut Option<Recorder>, datagram: &[u8]) {
     let Some(r) = recorder else { return };
     if let Err(e) = r.write(datagram) {
-        eprintln!(
-            "companion: recording {}: {e}; recording stopped after {} bytes, the flight goes on",
-            r.path().display(),
-            r.bytes_written()
+        tracing::error!(
+            path = %r.path().display(),
+            bytes = r.bytes_written(),
+            error = %e,
+            "companion: recording stopped, the flight goes on"
         );
         *recorder = None;
     }

@@ -21,6 +21,10 @@ struct Cli {
     /// The simulator run mode's options (used when no subcommand is given).
     #[command(flatten)]
     run: sitl::mavlink::RunArgs,
+    /// What to log to stderr: a tracing filter, such as `info` or `sitl::mavlink=debug,info`
+    /// [default: $RUST_LOG, else info].
+    #[arg(long, global = true, value_name = "FILTER")]
+    log: Option<String>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -70,6 +74,10 @@ struct RenderMapArgs {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(message) = depthnav_contract::logging::init(cli.log.as_deref()) {
+        eprintln!("sitl: {message}");
+        return ExitCode::from(2);
+    }
     let result = match cli.command {
         Some(Command::RenderMap(args)) => render(&args),
         Some(Command::GenSuite(args)) => gen_suite(&args),
@@ -86,7 +94,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(message) => {
-            eprintln!("sitl: {message}");
+            tracing::error!("sitl: {message}");
             ExitCode::from(1)
         }
     }

@@ -160,7 +160,7 @@ impl Endpoint {
                         ));
                     }
                     Err(e) => {
-                        eprintln!("sitl: {address}: accept failed: {e}");
+                        tracing::warn!(%address, error = %e, "sitl: accept failed");
                         tokio::time::sleep(Duration::from_millis(100)).await;
                     }
                 }
@@ -286,7 +286,7 @@ fn run_serial(port: Box<dyn serialport::SerialPort>, name: String, hub: LinkHub)
     let mut write_port = match port.try_clone() {
         Ok(p) => p,
         Err(e) => {
-            eprintln!("sitl: {name}: {e}");
+            tracing::error!(link = %name, error = %e, "sitl: serial port not opened for writing");
             hub.close(id);
             return;
         }
@@ -312,7 +312,7 @@ fn run_serial(port: Box<dyn serialport::SerialPort>, name: String, hub: LinkHub)
                 if e.kind() == io::ErrorKind::TimedOut
                     || e.kind() == io::ErrorKind::Interrupted => {}
             Err(e) => {
-                eprintln!("sitl: {name}: {e}");
+                tracing::warn!(link = %name, error = %e, "sitl: serial read failed");
                 break;
             }
         }
