@@ -167,7 +167,7 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
         let (severity, text) = change.announcement(frame_timeout_s);
         // One line, `companion: FROM -> TO: TEXT`, no fields after it: scripts/soak.py parses it.
         // The level follows the STATUSTEXT's severity (MAV_SEVERITY_WARNING and worse: warn).
-        if severity <= 4 {
+        if severity <= crate::safety::SEVERITY_WARNING {
             tracing::warn!("companion: {:?} -> {:?}: {text}", change.from, change.to);
         } else {
             tracing::info!("companion: {:?} -> {:?}: {text}", change.from, change.to);

@@ -14,6 +14,8 @@
 //!
 //! Time is passed in (seconds on any monotonic clock), so the machine is tested without sleeping.
 
+use mavlink::dialects::common::MavSeverity;
+
 pub use crate::depth_check::FrameCheck;
 
 /// What the autopilot's latest heartbeat says, as the supervisor needs it.
@@ -140,9 +142,9 @@ pub struct Change {
     pub check: FrameCheck,
 }
 
-/// MAV_SEVERITY values used for announcements.
-const SEVERITY_WARNING: u8 = 4;
-const SEVERITY_NOTICE: u8 = 5;
+/// MAV_SEVERITY values used for announcements (lower is more severe).
+pub const SEVERITY_WARNING: u8 = MavSeverity::MAV_SEVERITY_WARNING as u8;
+const SEVERITY_NOTICE: u8 = MavSeverity::MAV_SEVERITY_NOTICE as u8;
 const SEVERITY_INFO: u8 = 6;
 
 impl Change {
