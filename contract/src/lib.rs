@@ -10,13 +10,12 @@
 //! - [`frames`]: conversions between the simulator's ENU/FLU frames and MAVLink's NED/FRD.
 //! - [`link`]: MAVLink connection strings (`tcpin:`, `udpout:`, `serial:DEV:BAUD`…) shared by the
 //!   SITL and the companion.
-//! - `logging` (feature `logging`): the SITL's and the companion's log set-up (`tracing`).
+//! - [`logging`]: the SITL's and the companion's log set-up (`tracing`).
 #![warn(missing_docs)]
 
 pub mod action;
 pub mod frames;
 pub mod link;
-#[cfg(feature = "logging")]
 pub mod logging;
 pub mod observation;
 pub mod wire;

@@ -1,4 +1,4 @@
-//! The binaries' log set-up (feature `logging`), one copy for the SITL and the companion.
+//! The binaries' log set-up, one copy for the SITL and the companion.
 //!
 //! Library code emits `tracing` events; a binary calls [`init`] once at start. A line is the
 //! message and its fields, with no time, level or target: each message keeps its `sitl: ` or
