@@ -93,7 +93,7 @@ pub struct Summary {
 }
 
 /// Greedy actions for `n` observations under `net` (no gradient).
-fn greedy_actions(
+pub(crate) fn greedy_actions(
     net: &QNet,
     obs: &[f32],
     n: usize,

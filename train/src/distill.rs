@@ -21,9 +21,9 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::d3qn::Learner;
+use crate::d3qn::{Learner, greedy_actions};
 use crate::env::Env;
-use crate::net::{NetShape, QNet, observations_tensor};
+use crate::net::{NetShape, QNet};
 
 /// Every setting of a distillation, in one place.
 #[derive(Debug, Clone, PartialEq, clap::Args, Serialize, Deserialize)]
@@ -140,9 +140,9 @@ pub fn collect<E: Env>(
 
 /// The student's greedy actions for `n` observations.
 fn greedy(net: &QNet, shape: &NetShape, obs: &[f32], n: usize, device: &Device) -> Vec<usize> {
-    let q = net.forward(observations_tensor(obs, n, shape, device));
-    let q = q.into_data().try_to_vec::<f32>().expect("f32 Q-values");
-    q.chunks(NUM_ACTIONS).map(|row| argmax(row).unwrap_or(0)).collect()
+    let mut actions = vec![0; n];
+    greedy_actions(net, obs, n, shape, device, &mut actions);
+    actions
 }
 
 /// Share of `data`'s rows from `from` on where `student`'s greedy action is the teacher's.
