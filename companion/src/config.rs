@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use clap::Parser;
-use depthnav_contract::POLICY_PERIOD_S;
 use depthnav_contract::link::LinkAddress;
 use depthnav_contract::wire::DEFAULT_DEPTH_PORT;
+use depthnav_contract::{CAMERA, POLICY_PERIOD_S};
 use serde::Deserialize;
 
 use crate::depth_check::CheckConfig;
@@ -348,7 +348,7 @@ impl Args {
             });
         }
         let body = self.body_width_m.unwrap_or(0.6);
-        let hfov = self.camera_hfov_deg.unwrap_or(90.0);
+        let hfov = self.camera_hfov_deg.unwrap_or(CAMERA.hfov_deg);
         let body_ok = body.is_finite() && body > 0.0;
         let hfov_ok = hfov > 0.0 && hfov < 180.0;
         if !body_ok || !hfov_ok {

@@ -159,20 +159,24 @@ impl DepthChecks {
 
 #[cfg(test)]
 mod tests {
+    use depthnav_contract::CAMERA;
+
     use super::*;
 
     fn config() -> CheckConfig {
         CheckConfig {
             max_frame_age_s: 0.3,
             max_invalid_share: 0.4,
-            band_fraction: CheckConfig::band_fraction(0.6, 90.0),
+            band_fraction: CheckConfig::band_fraction(0.6, CAMERA.hfov_deg),
             frozen_frames: 3,
         }
     }
 
     fn scene(seed: u32) -> DepthImage {
-        let data = (0..64 * 48).map(|i| 1.0 + ((i as u32 * 7 + seed) % 50) as f32 * 0.1).collect();
-        DepthImage { width: 64, height: 48, data }
+        let (width, height) = (CAMERA.width, CAMERA.height);
+        let data =
+            (0..width * height).map(|i| 1.0 + ((i as u32 * 7 + seed) % 50) as f32 * 0.1).collect();
+        DepthImage { width, height, data }
     }
 
     #[test]
@@ -194,7 +198,7 @@ mod tests {
     #[test]
     fn a_covered_lens_or_a_blind_band_holds_scattered_holes_do_not() {
         let mut c = DepthChecks::new(config());
-        let blank = DepthImage::filled(64, 48, 0.0);
+        let blank = DepthImage::filled(CAMERA.width, CAMERA.height, 0.0);
         assert_eq!(
             c.check(&blank, Some(0.05), Scene::Moving),
             FrameCheck::Blinded { frame_pct: 100, band_pct: 100 }
@@ -202,7 +206,7 @@ mod tests {
         // 20 invalid columns on the left: 31% of the frame, a whole band.
         let mut side = scene(4);
         for (i, d) in side.data.iter_mut().enumerate() {
-            if i % 64 < 20 {
+            if i % CAMERA.width < 20 {
                 *d = f32::NAN;
             }
         }
@@ -247,7 +251,7 @@ mod tests {
             assert_eq!(c.check(&still, Some(0.05), Scene::Moving), FrameCheck::Good);
         }
         assert_eq!(c.check(&still, Some(0.05), Scene::Moving), FrameCheck::Frozen { repeats: 3 });
-        let open = DepthImage::filled(64, 48, f32::INFINITY);
+        let open = DepthImage::filled(CAMERA.width, CAMERA.height, f32::INFINITY);
         for _ in 0..6 {
             assert_eq!(c.check(&open, Some(0.05), Scene::Moving), FrameCheck::Good);
         }

@@ -7,13 +7,14 @@ use std::time::{Duration, Instant};
 use companion::source::{
     DepthSource, InvalidFrame, Recorder, ReplaySource, SourceEvent, UdpSource,
 };
-use depthnav_contract::{DepthFrame, DepthImage, WireError};
+use depthnav_contract::{CAMERA, DepthFrame, DepthImage, WireError};
 
 const WAIT: Duration = Duration::from_secs(2);
 
 fn frame(counter: u32, timestamp_us: u64) -> DepthFrame {
-    let data = (0..64 * 48).map(|i| 0.5 + (i % 97) as f32 * 0.1 + counter as f32).collect();
-    let image = DepthImage { width: 64, height: 48, data };
+    let (width, height) = (CAMERA.width, CAMERA.height);
+    let data = (0..width * height).map(|i| 0.5 + (i % 97) as f32 * 0.1 + counter as f32).collect();
+    let image = DepthImage { width, height, data };
     DepthFrame { counter, timestamp_us, clock: Default::default(), image }
 }
 

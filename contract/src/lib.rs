@@ -5,8 +5,11 @@
 //!
 //! # Layout
 //! - [`action`]: the ten discrete actions (forward speed × yaw rate) and the policy rate.
-//! - [`observation`]: depth normalisation, resizing and frame stacking, and the network's input shape.
+//! - [`observation`]: depth normalisation, resizing and frame stacking, the network's input shape,
+//!   and the [`CAMERA`] the shipped model is trained behind.
 //! - [`wire`]: the depth-frame wire format the SITL (or a camera driver) sends to the companion.
+//! - [`stream`]: splitting a byte stream of back-to-back depth frames (TCP, a recorded file) into
+//!   frames, resynchronising after damaged bytes.
 //! - [`frames`]: conversions between the simulator's ENU/FLU frames and MAVLink's NED/FRD.
 //! - [`link`]: MAVLink connection strings (`tcpin:`, `udpout:`, `serial:DEV:BAUD`…) shared by the
 //!   SITL and the companion.
@@ -18,10 +21,13 @@ pub mod frames;
 pub mod link;
 pub mod logging;
 pub mod observation;
+pub mod stream;
 pub mod wire;
 
 pub use action::{ACTIONS, Action, NUM_ACTIONS, POLICY_PERIOD_S};
 pub use observation::{
-    DepthImage, FrameStack, INVALID_NORMALISED, InvalidShares, ObservationSpec, Pixel,
+    CAMERA, CameraShape, DepthImage, FrameStack, INVALID_NORMALISED, InvalidShares,
+    ObservationSpec, Pixel,
 };
+pub use stream::StreamDecoder;
 pub use wire::{DepthFrame, FrameClock, WireError};

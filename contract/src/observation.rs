@@ -102,6 +102,21 @@ impl Pixel {
     }
 }
 
+/// A depth camera's image size and horizontal field of view (pixels are square).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraShape {
+    /// Image width, pixels.
+    pub width: usize,
+    /// Image height, pixels.
+    pub height: usize,
+    /// Horizontal field of view, degrees.
+    pub hfov_deg: f32,
+}
+
+/// The depth camera the shipped model is trained behind: 64×48 px, 90° horizontal field of view.
+/// The SITL's camera defaults to it, and [`ObservationSpec::DEFAULT`] min-pools its frames to 32×24.
+pub const CAMERA: CameraShape = CameraShape { width: 64, height: 48, hfov_deg: 90.0 };
+
 /// Shape and normalisation of what the network sees.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ObservationSpec {
@@ -124,7 +139,8 @@ impl Default for ObservationSpec {
 }
 
 impl ObservationSpec {
-    /// The spec the shipped model is trained with: 4 frames of 32×24 from a 64×48 camera, 0.1–10 m.
+    /// The spec the shipped model is trained with: 4 frames of 32×24 from the 64×48 [`CAMERA`],
+    /// 0.1–10 m.
     pub const DEFAULT: Self =
         Self { width: 32, height: 24, stack: 4, min_depth_m: 0.1, max_depth_m: 10.0 };
 

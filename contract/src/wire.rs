@@ -1,6 +1,6 @@
 //! The depth-frame wire format: how a depth camera (the SITL, or a driver on the onboard computer)
 //! hands frames to the companion. One frame is one self-checking message, sent as one UDP datagram
-//! or back to back on a byte stream (TCP, a pipe, a recorded file).
+//! or back to back on a byte stream (TCP, a pipe, a recorded file; split by [`crate::stream`]).
 //!
 //! ```text
 //! offset size  field

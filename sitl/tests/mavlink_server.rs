@@ -6,6 +6,7 @@
 use std::net::{TcpStream, UdpSocket};
 use std::time::{Duration, Instant};
 
+use depthnav_contract::CAMERA;
 use depthnav_contract::wire::DepthFrame;
 use mavlink::dialects::ardupilotmega::{
     COMMAND_LONG_DATA, MavCmd, MavMessage, MavModeFlag, MavResult,
@@ -143,7 +144,7 @@ fn serves_on_a_free_port_until_shut_down() {
     let mut datagram = vec![0u8; 65_536];
     let n = depth.recv(&mut datagram).expect("a depth frame");
     let (frame, _) = DepthFrame::decode(&datagram[..n]).expect("a whole frame");
-    assert_eq!((frame.image.width, frame.image.height), (64, 48));
+    assert_eq!((frame.image.width, frame.image.height), (CAMERA.width, CAMERA.height));
 
     stop.send(()).unwrap();
     running.join().expect("the loop ends");

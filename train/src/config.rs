@@ -6,11 +6,10 @@ use std::path::{Path, PathBuf};
 use clap::parser::ValueSource;
 use depthnav_contract::ObservationSpec;
 use serde::{Deserialize, Serialize};
-use sitl::sensors::InvalidPixels;
 
-use crate::env::{TaskConfig, Timing};
 use crate::net::NetShape;
 use crate::oracle::OracleParams;
+use crate::task::TaskConfig;
 
 /// Who teaches a DQfD run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize, Deserialize)]
@@ -34,7 +33,9 @@ impl std::fmt::Display for Teacher {
 
 /// The D3QN training run.
 #[derive(Debug, Clone, PartialEq, clap::Args, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+// No `deny_unknown_fields`: serde cannot combine it with the flattened task; the parsers below
+// refuse unknown keys themselves ([`Config::from_toml_str`]).
+#[serde(default)]
 pub struct Config {
     /// Name of the experiment, the first part of the run directory's name.
     #[arg(long, default_value_t = Config::default().exp_name)]
@@ -127,64 +128,11 @@ pub struct Config {
     /// Directory that holds one directory per run.
     #[arg(long, default_value_os_t = Config::default().runs_dir)]
     pub runs_dir: PathBuf,
-    /// Steps after which an episode is truncated (a success).
-    #[arg(long, default_value_t = Config::default().max_steps)]
-    pub max_steps: usize,
-    /// Nearest lidar return below which the turning reward applies, m.
-    #[arg(long, default_value_t = Config::default().turn_zone_m)]
-    pub turn_zone_m: f32,
-    /// Width of the lidar sector ahead whose nearest return decides the turning zone, degrees
-    /// (360 = the paper: beside and behind count too).
-    #[arg(long, default_value_t = Config::default().turn_zone_fov_deg)]
-    pub turn_zone_fov_deg: f32,
-    /// Reward of a collision.
-    #[arg(long, default_value_t = Config::default().collision_reward, allow_negative_numbers = true)]
-    pub collision_reward: f32,
-    /// Chance that a training episode starts at a random free point instead of the map centre.
-    #[arg(long, default_value_t = Config::default().random_spawn_prob)]
-    pub random_spawn_prob: f32,
-    /// Clearance of a random spawn from obstacles and walls, m.
-    #[arg(long, default_value_t = Config::default().spawn_clearance_m)]
-    pub spawn_clearance_m: f32,
-    /// Chance that a training episode flies in a freshly generated random room (sitl::map::generate)
-    /// instead of the training map: obstacle layouts the policy cannot memorise.
-    #[arg(long, default_value_t = Config::default().room_prob)]
-    pub room_prob: f32,
-    /// Chance that a random training room has a corridor, two walls 2.4–3 m apart (0.5).
-    #[arg(long, default_value_t = Config::default().room_corridor_prob)]
-    pub room_corridor_prob: f32,
-    /// Shares of the random rooms' obstacle kinds, comma-separated: cylinder, person, pillar, wall.
-    #[arg(long, value_delimiter = ',', default_values_t = Config::default().room_kind_weights)]
-    pub room_kind_weights: Vec<u32>,
-    /// Chance that a random training room is instead a room of a layout family
-    /// (sitl::map::families: aisles, offices, crowds, colonnades, halls, L-shaped, two rooms).
-    #[arg(long, default_value_t = Config::default().room_family_prob)]
-    pub room_family_prob: f32,
-    /// Invalid-pixel augmentation: per frame, a hole rate drawn from [0, this] (0 = off).
-    #[arg(long, default_value_t = Config::default().invalid_pixel_max)]
-    pub invalid_pixel_max: f32,
-    /// Invalid-pixel augmentation: chance per frame of one invalid blob.
-    #[arg(long, default_value_t = Config::default().invalid_blob_prob)]
-    pub invalid_blob_prob: f32,
-    /// Invalid-pixel augmentation: chance per frame of one invalid band of columns or rows.
-    #[arg(long, default_value_t = Config::default().invalid_band_prob)]
-    pub invalid_band_prob: f32,
-    /// Invalid-pixel augmentation: chance per frame that the whole frame is invalid.
-    #[arg(long, default_value_t = Config::default().invalid_blank_prob)]
-    pub invalid_blank_prob: f32,
-    /// Invalid-pixel augmentation: chance that an episode's camera draws invalid pixels at all;
-    /// the other episodes fly a clean camera (1 = every episode).
-    #[arg(long, default_value_t = Config::default().invalid_episode_prob)]
-    pub invalid_episode_prob: f32,
-    /// Timing randomisation: each step's depth frame is up to this old when the policy reads it,
-    /// s, drawn per step (0 = taken at the decision, the paper's simulator; the SITL's 15 Hz
-    /// camera: up to 0.067).
-    #[arg(long, default_value_t = Config::default().frame_age_max_s)]
-    pub frame_age_max_s: f32,
-    /// Timing randomisation: each step's setpoint starts to act up to this late, s, drawn per step;
-    /// the previous one acts until then (0 = at once).
-    #[arg(long, default_value_t = Config::default().control_delay_max_s)]
-    pub control_delay_max_s: f32,
+    /// The task: reward, episodes, worlds, camera and timing randomisation (the same flags and
+    /// TOML keys as its fields; [`TaskConfig`]).
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub task: TaskConfig,
     /// Demonstrations (DQfD): episodes the reactive baseline (`train::reactive`) flies in the
     /// training worlds before learning, kept in their own buffer for the whole run (0 = none).
     #[arg(long, default_value_t = Config::default().demo_episodes)]
@@ -228,7 +176,6 @@ pub struct Config {
 
 impl Default for Config {
     fn default() -> Self {
-        let task = TaskConfig::default();
         Self {
             exp_name: "d3qn".into(),
             seed: 1,
@@ -259,23 +206,7 @@ impl Default for Config {
             best_on: 1,
             checkpoint_every_s: 180,
             runs_dir: "runs".into(),
-            max_steps: task.max_steps,
-            turn_zone_m: task.turn_zone_m,
-            turn_zone_fov_deg: task.turn_zone_fov_deg,
-            collision_reward: task.collision_reward,
-            random_spawn_prob: 0.5,
-            spawn_clearance_m: task.spawn_clearance_m,
-            room_prob: task.room_prob,
-            room_corridor_prob: task.room_corridor_prob,
-            room_kind_weights: task.room_kind_weights.to_vec(),
-            room_family_prob: task.room_family_prob,
-            invalid_pixel_max: task.invalid.pixel_max,
-            invalid_blob_prob: task.invalid.blob_prob,
-            invalid_band_prob: task.invalid.band_prob,
-            invalid_blank_prob: task.invalid.blank_prob,
-            invalid_episode_prob: task.invalid_episode_prob,
-            frame_age_max_s: task.timing.frame_age_max_s,
-            control_delay_max_s: task.timing.control_delay_max_s,
+            task: TaskConfig::default(),
             demo_episodes: 0,
             demo_expert: crate::reactive::ReactiveParams::TUNED.to_vec(),
             demo_share: 0.25,
@@ -318,34 +249,49 @@ impl Config {
     /// `self` (defaults and command-line flags) with the keys of the TOML file at `path` laid over
     /// it, except those whose flag `matches` shows was given on the command line.
     pub fn with_file(&self, path: &Path, matches: &clap::ArgMatches) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| ConfigError::Io { path: path.into(), source })?;
-        let parse_err = |e: &dyn std::fmt::Display| ConfigError::Parse {
-            path: path.into(),
-            message: e.to_string(),
-        };
-        let file: toml::Table = text.parse().map_err(|e| parse_err(&e))?;
-        let mut merged = toml::Table::try_from(self).map_err(|e| parse_err(&e))?;
+        let parse_err = |message: String| ConfigError::Parse { path: path.into(), message };
+        let file = read_table(path)?;
+        let mut merged = toml::Table::try_from(self).map_err(|e| parse_err(e.to_string()))?;
         let known: Vec<String> = matches.ids().map(|id| id.as_str().to_owned()).collect();
-        for (key, value) in file {
+        for (key, value) in file.clone() {
             let from_cli = known.contains(&key)
                 && matches.value_source(&key) == Some(ValueSource::CommandLine);
             if !from_cli {
                 merged.insert(key, value);
             }
         }
-        let config: Config = merged.try_into().map_err(|e: toml::de::Error| parse_err(&e))?;
+        let config = Self::from_table(merged, &file).map_err(parse_err)?;
         config.validate()?;
         Ok(config)
     }
 
-    /// Reads a config written by [`Config::to_toml`] (a checkpoint's).
+    /// Reads a config file (a checkpoint's, written by [`Config::to_toml`], or a partial one: the
+    /// keys it leaves out keep [`Config::default`]).
     pub fn from_toml_file(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| ConfigError::Io { path: path.into(), source })?;
-        let config: Config = toml::from_str(&text)
-            .map_err(|e| ConfigError::Parse { path: path.into(), message: e.to_string() })?;
+        let file = read_table(path)?;
+        let config = Self::from_table(file.clone(), &file)
+            .map_err(|message| ConfigError::Parse { path: path.into(), message })?;
         config.validate()?;
+        Ok(config)
+    }
+
+    /// Parses TOML text into a config, refusing keys that name no field.
+    pub fn from_toml_str(text: &str) -> Result<Self, String> {
+        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| e.to_string())?;
+        Self::from_table(table.clone(), &table)
+    }
+
+    /// `table` as a config; every key of `given` (what a person wrote) must name a field. The
+    /// check is ours because serde's `deny_unknown_fields` does not work with a flattened struct:
+    /// a key is known if it comes back when the parsed config is written out again.
+    fn from_table(table: toml::Table, given: &toml::Table) -> Result<Self, String> {
+        let config: Config = table.try_into().map_err(|e: toml::de::Error| e.to_string())?;
+        let written = toml::Table::try_from(&config).map_err(|e| e.to_string())?;
+        let unknown: Vec<&str> =
+            given.keys().filter(|k| !written.contains_key(*k)).map(String::as_str).collect();
+        if !unknown.is_empty() {
+            return Err(format!("unknown field(s) {}", unknown.join(", ")));
+        }
         Ok(config)
     }
 
@@ -360,11 +306,6 @@ impl Config {
         if self.conv_channels.len() != 3 || self.conv_channels.contains(&0) {
             return bad("conv_channels must be three positive numbers");
         }
-        if self.room_kind_weights.len() != 4 || self.room_kind_weights.iter().sum::<u32>() == 0 {
-            return bad(
-                "room_kind_weights must be four shares (cylinder, person, pillar, wall), not all 0",
-            );
-        }
         if self.num_envs == 0
             || self.batch_size == 0
             || self.hidden == 0
@@ -375,37 +316,11 @@ impl Config {
                 "num_envs, batch_size, hidden, train_frequency and n_step must be positive",
             );
         }
-        if !(self.turn_zone_fov_deg > 0.0 && self.turn_zone_fov_deg <= 360.0) {
-            return bad("turn_zone_fov_deg must lie in (0, 360]");
-        }
         if self.buffer_size < self.batch_size {
             return bad("buffer_size must hold at least one batch");
         }
-        if ![
-            self.gamma,
-            self.random_spawn_prob,
-            self.room_prob,
-            self.room_corridor_prob,
-            self.room_family_prob,
-        ]
-        .iter()
-        .all(|p| (0.0..=1.0).contains(p))
-        {
-            return bad(
-                "gamma, random_spawn_prob, room_prob, room_corridor_prob and room_family_prob must lie in [0, 1]",
-            );
-        }
-        let invalid = [
-            self.invalid_pixel_max,
-            self.invalid_blob_prob,
-            self.invalid_band_prob,
-            self.invalid_blank_prob,
-            self.invalid_episode_prob,
-        ];
-        if !invalid.iter().all(|p| (0.0..=1.0).contains(p)) {
-            return bad(
-                "invalid_pixel_max and invalid_{blob,band,blank,episode}_prob must lie in [0, 1]",
-            );
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return bad("gamma must lie in [0, 1]");
         }
         if !(0.0..=1.0).contains(&self.demo_share)
             || !(0.0..f32::INFINITY).contains(&self.demo_margin)
@@ -424,15 +339,9 @@ impl Config {
         }
         if self.learning_rate.is_nan()
             || self.learning_rate <= 0.0
-            || self.max_steps == 0
             || self.target_network_frequency == 0
         {
-            return bad("learning_rate, max_steps and target_network_frequency must be positive");
-        }
-        if !self.timing().fits() {
-            return bad(
-                "frame_age_max_s and control_delay_max_s must be ≥ 0 and fit in one 0.2 s step together",
-            );
+            return bad("learning_rate and target_network_frequency must be positive");
         }
         if !(self.tau > 0.0 && self.tau <= 1.0) {
             return bad("tau must lie in (0, 1]");
@@ -440,40 +349,7 @@ impl Config {
         if self.learning_rate_end.is_some_and(|lr| lr.is_nan() || lr <= 0.0) {
             return bad("learning_rate_end must be positive");
         }
-        Ok(())
-    }
-
-    /// The task (reward and episode) settings.
-    pub fn task(&self) -> TaskConfig {
-        TaskConfig {
-            max_steps: self.max_steps,
-            turn_zone_m: self.turn_zone_m,
-            turn_zone_fov_deg: self.turn_zone_fov_deg,
-            collision_reward: self.collision_reward,
-            random_spawn_prob: self.random_spawn_prob,
-            spawn_clearance_m: self.spawn_clearance_m,
-            room_prob: self.room_prob,
-            room_corridor_prob: self.room_corridor_prob,
-            // validate() has checked there are four.
-            room_kind_weights: self.room_kind_weights.clone().try_into().unwrap_or_default(),
-            room_family_prob: self.room_family_prob,
-            invalid: InvalidPixels {
-                pixel_max: self.invalid_pixel_max,
-                blob_prob: self.invalid_blob_prob,
-                band_prob: self.invalid_band_prob,
-                blank_prob: self.invalid_blank_prob,
-            },
-            invalid_episode_prob: self.invalid_episode_prob,
-            timing: self.timing(),
-        }
-    }
-
-    /// The timing randomisation.
-    pub fn timing(&self) -> Timing {
-        Timing {
-            frame_age_max_s: self.frame_age_max_s,
-            control_delay_max_s: self.control_delay_max_s,
-        }
+        self.task.validate().map_err(ConfigError::Invalid)
     }
 
     /// The network architecture for the shared observation spec.
@@ -499,6 +375,16 @@ impl Config {
         let t = (step as f32 / span).min(1.0);
         self.start_e + t * (self.end_e - self.start_e)
     }
+}
+
+/// The TOML table of the file at `path`.
+fn read_table(path: &Path) -> Result<toml::Table, ConfigError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|source| ConfigError::Io { path: path.into(), source })?;
+    text.parse().map_err(|e: toml::de::Error| ConfigError::Parse {
+        path: path.into(),
+        message: e.to_string(),
+    })
 }
 
 #[cfg(test)]
@@ -542,7 +428,7 @@ mod tests {
         assert_eq!(c.learning_rate_at(0), 1e-3);
         assert!((c.learning_rate_at(500) - 5.5e-4).abs() < 1e-12);
         assert!((c.learning_rate_at(2000) - 1e-4).abs() < 1e-12);
-        let back: Config = toml::from_str(&c.to_toml()).unwrap();
+        let back = Config::from_toml_str(&c.to_toml()).unwrap();
         assert_eq!(back, c);
         assert!(Config { learning_rate_end: Some(0.0), ..c }.validate().is_err());
     }
@@ -550,9 +436,15 @@ mod tests {
     #[test]
     fn toml_round_trips_and_rejects_unknown_keys() {
         let c = Config::default();
-        let back: Config = toml::from_str(&c.to_toml()).unwrap();
+        let back = Config::from_toml_str(&c.to_toml()).unwrap();
         assert_eq!(back, c);
-        assert!(toml::from_str::<Config>("learning_rat = 0.1").is_err());
-        assert!(Config { conv_channels: vec![8, 8], ..c }.validate().is_err());
+        assert!(Config::from_toml_str("learning_rat = 0.1").unwrap_err().contains("learning_rat"));
+        assert!(Config::from_toml_str("invalid_pixel_max = 0.1").is_ok(), "a task key");
+        assert!(Config::from_toml_str("room_kind_weights = [1, 2]").is_err(), "four shares");
+        let text = "frame_age_max_s = 0.05\nroom_prob = 0.5\n[oracle]\ncomfort_m = 0.8\n";
+        let partial = Config::from_toml_str(text).unwrap();
+        assert_eq!((partial.task.timing.frame_age_max_s, partial.task.room_prob), (0.05, 0.5));
+        assert_eq!(partial.seed, c.seed, "left out: the default");
+        assert!(Config { conv_channels: vec![8, 8], ..c.clone() }.validate().is_err());
     }
 }

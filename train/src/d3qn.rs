@@ -20,12 +20,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use burn::module::Module;
-use burn::nn::loss::{HuberLoss, HuberLossConfig, Reduction};
-use burn::optim::{
-    AdamConfig, GradientsParams, ModuleOptimizer, grad_clipping::GradientClippingConfig,
-};
-use burn::tensor::activation::{log_softmax, softmax};
-use burn::tensor::{Device, Int, Tensor, TensorData};
+use burn::optim::ModuleOptimizer;
+use burn::tensor::Device;
 use depthnav_contract::action::argmax;
 use depthnav_contract::{NUM_ACTIONS, ObservationSpec};
 use rand::{RngExt, SeedableRng};
@@ -34,12 +30,13 @@ use serde::Serialize;
 
 use crate::checkpoint::{self, CheckpointError, RunState};
 use crate::config::{Config, Teacher};
-use crate::env::Env;
+use crate::env::{Env, EpisodeStats};
+use crate::learner::Learner;
 use crate::net::{NetShape, QNet, observations_tensor};
 use crate::oracle::Oracle;
 use crate::progress::{Logs, Progress, Rates};
 use crate::reactive::{Reactive, ReactiveParams};
-use crate::replay::{Batch, NO_LABEL, NStepQueue, ReplayBuffer};
+use crate::replay::{Batch, NStepQueue, ReplayBuffer};
 
 /// Mixed into the seed of the demonstrations, so a resumed run flies the same ones.
 const DEMO_SEED: u64 = 0xDE40;
@@ -108,16 +105,16 @@ pub(crate) fn greedy_actions(
     }
 }
 
-/// Runs greedy episodes of `net` on each of `envs` (one env per map) and returns their figures.
+/// Runs `config.eval_episodes` greedy episodes of `net` on each of `envs` (one env per map) and
+/// returns their figures.
 pub fn evaluate<E: Env>(
     net: &QNet,
     envs: &mut [E],
-    episodes: usize,
-    seed: u64,
+    config: &Config,
     global_step: usize,
-    shape: &NetShape,
     device: &Device,
 ) -> Vec<EvalPoint> {
+    let (episodes, seed, shape) = (config.eval_episodes, config.seed, &config.net_shape());
     let mut points = Vec::new();
     for (map, env) in envs.iter_mut().enumerate() {
         // The same headings every evaluation, so points along the run compare.
@@ -190,7 +187,8 @@ pub fn collect_demonstrations<E: Env>(envs: &mut [E], config: &Config) -> (Repla
     let tutor = Tutor::of(config);
     let obs_len = envs[0].observation_len();
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ DEMO_SEED);
-    let mut demos = ReplayBuffer::new((config.demo_episodes * config.max_steps).max(1), obs_len);
+    let mut demos =
+        ReplayBuffer::new((config.demo_episodes * config.task.max_steps).max(1), obs_len);
     let mut queue = NStepQueue::new(config.n_step, config.gamma);
     let (mut obs, mut next) = (vec![0.0; obs_len], vec![0.0; obs_len]);
     let mut successes = 0;
@@ -257,13 +255,7 @@ pub fn train<E: Env>(
     show_progress: bool,
 ) -> Result<Summary, TrainError> {
     assert!(!envs.is_empty(), "training needs at least one environment");
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| TrainError::Io { path, source }
-    };
-    std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
-    let config_path = run_dir.join("config.toml");
-    std::fs::write(&config_path, config.to_toml()).map_err(io(&config_path))?;
+    let mut logs = Logs::open(run_dir, config)?;
 
     // TRY NOT TO MODIFY: seeding, devices, networks, optimizer
     let device = Device::flex();
@@ -277,9 +269,6 @@ pub fn train<E: Env>(
     let mut batch = Batch::new(config.batch_size, obs_len);
     let demos = (config.demo_episodes > 0).then(|| demonstrations(&mut envs, config));
     let tutor = config.label_own_steps.then(|| Tutor::of(config));
-    let mut n_step: Vec<NStepQueue> =
-        (0..envs.len()).map(|_| NStepQueue::new(config.n_step, config.gamma)).collect();
-    let mut logs = Logs::open(run_dir)?;
 
     if let Some(demos) = demos.as_ref().filter(|_| state.updates == 0) {
         (online, target) = pretrain(
@@ -296,13 +285,8 @@ pub fn train<E: Env>(
         )?;
     }
 
-    let n_envs = envs.len();
-    let mut obs = vec![0.0f32; n_envs * obs_len];
-    let mut next_obs = vec![0.0f32; n_envs * obs_len];
-    let mut actions = vec![0usize; n_envs];
-    for (i, env) in envs.iter_mut().enumerate() {
-        env.reset(&mut rng, &mut obs[i * obs_len..(i + 1) * obs_len]);
-    }
+    let mut worlds = Worlds::start(envs, config, &mut rng);
+    let n_envs = worlds.envs.len();
     let learning_restarts_at = state.global_step + config.learning_starts;
     let (started, wall_before) = (Instant::now(), state.wall_s);
     let wall = || wall_before + started.elapsed().as_secs_f64();
@@ -315,43 +299,16 @@ pub fn train<E: Env>(
     while state.global_step < config.total_steps {
         // ALGO LOGIC: epsilon-greedy action for every world, one network pass for all
         let epsilon = config.epsilon(state.global_step);
-        let explore: Vec<bool> = (0..n_envs).map(|_| rng.random::<f32>() < epsilon).collect();
-        if explore.iter().any(|e| !e) {
-            greedy_actions(&online.valid(), &obs, n_envs, &shape, &device, &mut actions);
-        }
-        for (a, &e) in actions.iter_mut().zip(&explore) {
-            if e {
-                *a = rng.random_range(0..NUM_ACTIONS);
-            }
-        }
+        worlds.choose_actions(&online, epsilon, &mut rng, &shape, &device);
 
         // TRY NOT TO MODIFY: step the worlds, record transitions and finished episodes
-        for (i, env) in envs.iter_mut().enumerate() {
-            let range = i * obs_len..(i + 1) * obs_len;
-            // DAgger: the teacher says what it would do where the learner's own flight went.
-            let label = tutor.as_ref().map(|t| t.action(env, &obs[range.clone()]));
-            let out = env.step(actions[i], &mut next_obs[range.clone()]);
-            // A truncated transition keeps its real next observation: it bootstraps.
-            n_step[i].push_labelled(
-                &mut replay,
-                &obs[range.clone()],
-                actions[i],
-                label,
-                out.reward,
-                &next_obs[range.clone()],
-                out.terminated,
-                out.truncated,
-            );
-            if out.terminated || out.truncated {
-                let success = env.stats().success(config.max_steps);
-                state.episodes += 1;
-                logs.episode(state.global_step, state.episodes, env.stats(), success, epsilon)?;
-                progress.episode(env.stats().return_, success);
-                env.reset(&mut rng, &mut next_obs[range]);
-            }
-        }
-        // CRUCIAL step easy to overlook: the next observation becomes the current one.
-        std::mem::swap(&mut obs, &mut next_obs);
+        worlds.step(&mut replay, tutor.as_ref(), &mut rng, |stats| {
+            let success = stats.success(config.task.max_steps);
+            state.episodes += 1;
+            logs.episode(state.global_step, state.episodes, stats, success, epsilon)?;
+            progress.episode(stats.return_, success);
+            Ok(())
+        })?;
         let step_before = state.global_step;
         state.global_step += n_envs;
         let crossed = |every: usize| state.global_step / every != step_before / every;
@@ -385,29 +342,13 @@ pub fn train<E: Env>(
 
         if config.eval_every > 0 && !eval_envs.is_empty() && crossed(config.eval_every) {
             let online = online.valid();
-            last_eval = evaluate(
-                &online,
-                &mut eval_envs,
-                config.eval_episodes,
-                config.seed,
-                state.global_step,
-                &shape,
-                &device,
-            );
+            last_eval = evaluate(&online, &mut eval_envs, config, state.global_step, &device);
             logs.evaluation(&last_eval)?;
             state.wall_s = wall();
             keep_if_best(run_dir, config, &online, &target, &learner, &mut state, &last_eval)?;
         }
 
-        progress.tick(
-            state.global_step,
-            state.updates,
-            state.episodes,
-            epsilon,
-            last_loss,
-            last_q,
-            &last_eval,
-        );
+        progress.tick(&state, epsilon, last_loss, last_q, &last_eval);
 
         // Checkpoint on a wall-clock period.
         if last_checkpoint.elapsed().as_secs() >= config.checkpoint_every_s {
@@ -428,6 +369,93 @@ pub fn train<E: Env>(
         wall_s: state.wall_s,
         last_eval,
     })
+}
+
+/// The training worlds, stepped side by side: each one's current and next observation (a row of
+/// `obs` and `next_obs`), the action chosen for it and its n-step queue.
+struct Worlds<E> {
+    envs: Vec<E>,
+    obs: Vec<f32>,
+    next_obs: Vec<f32>,
+    actions: Vec<usize>,
+    n_step: Vec<NStepQueue>,
+}
+
+impl<E: Env> Worlds<E> {
+    /// Every world reset, in order, from `rng`.
+    fn start(mut envs: Vec<E>, config: &Config, rng: &mut ChaCha8Rng) -> Self {
+        let len = envs[0].observation_len();
+        let mut obs = vec![0.0f32; envs.len() * len];
+        for (env, o) in envs.iter_mut().zip(obs.chunks_mut(len)) {
+            env.reset(rng, o);
+        }
+        Self {
+            next_obs: vec![0.0f32; obs.len()],
+            obs,
+            actions: vec![0; envs.len()],
+            n_step: (0..envs.len()).map(|_| NStepQueue::new(config.n_step, config.gamma)).collect(),
+            envs,
+        }
+    }
+
+    /// ε-greedy: each world explores with chance `epsilon` (drawn for all first), the others take
+    /// `online`'s greedy action, one network pass for all.
+    fn choose_actions(
+        &mut self,
+        online: &QNet,
+        epsilon: f32,
+        rng: &mut ChaCha8Rng,
+        shape: &NetShape,
+        device: &Device,
+    ) {
+        let n = self.envs.len();
+        let explore: Vec<bool> = (0..n).map(|_| rng.random::<f32>() < epsilon).collect();
+        if explore.iter().any(|e| !e) {
+            greedy_actions(&online.valid(), &self.obs, n, shape, device, &mut self.actions);
+        }
+        for (a, &e) in self.actions.iter_mut().zip(&explore) {
+            if e {
+                *a = rng.random_range(0..NUM_ACTIONS);
+            }
+        }
+    }
+
+    /// Steps every world with its chosen action and records the n-step transitions in `replay`
+    /// (labelled by `tutor`, DAgger's labels, when given); a finished episode goes to `finished`
+    /// and its world starts the next one. The next observations then become the current ones.
+    fn step(
+        &mut self,
+        replay: &mut ReplayBuffer,
+        tutor: Option<&Tutor>,
+        rng: &mut ChaCha8Rng,
+        mut finished: impl FnMut(&EpisodeStats) -> Result<(), TrainError>,
+    ) -> Result<(), TrainError> {
+        let len = self.obs.len() / self.envs.len();
+        for (i, env) in self.envs.iter_mut().enumerate() {
+            let range = i * len..(i + 1) * len;
+            // DAgger: the teacher says what it would do where the learner's own flight went.
+            let label = tutor.map(|t| t.action(env, &self.obs[range.clone()]));
+            let out = env.step(self.actions[i], &mut self.next_obs[range.clone()]);
+            // A truncated transition keeps its real next observation: it bootstraps.
+            self.n_step[i].push_labelled(
+                replay,
+                &self.obs[range.clone()],
+                self.actions[i],
+                label,
+                out.reward,
+                &self.next_obs[range.clone()],
+                out.terminated,
+                out.truncated,
+            );
+            if out.terminated || out.truncated {
+                finished(env.stats())?;
+                env.reset(rng, &mut self.next_obs[range]);
+            }
+        }
+        // CRUCIAL step easy to overlook: the next observation becomes the current one.
+        std::mem::swap(&mut self.obs, &mut self.next_obs);
+        Ok(())
+    }
 }
 
 /// The learner, the online and target networks and the counters: fresh, or as a checkpoint left
@@ -550,146 +578,4 @@ fn save_run(
     state: &RunState,
 ) -> Result<(), TrainError> {
     Ok(checkpoint::save(&run_dir.join("checkpoint"), config, online, target, optimizer, state)?)
-}
-
-/// What a gradient step needs beside the networks and the batch: Adam (with the run's gradient
-/// clipping), the Huber loss, the network's shape and the two devices (plain for the target and
-/// the double-DQN pick, autodiff for the online network). The training loop, `train bench` and
-/// the tests step through the same one.
-pub struct Learner {
-    /// Adam's state, saved in every checkpoint.
-    pub optimizer: ModuleOptimizer,
-    huber: HuberLoss,
-    shape: NetShape,
-    device: Device,
-    ad_device: Device,
-}
-
-impl Learner {
-    /// A fresh Adam and the loss for `config`, on `device` (and its autodiff twin).
-    pub fn new(config: &Config, device: Device) -> Self {
-        Self {
-            optimizer: AdamConfig::new()
-                .with_grad_clipping(Some(GradientClippingConfig::Norm(config.max_grad_norm)))
-                .init(),
-            huber: HuberLossConfig::new(config.huber_delta).init(),
-            shape: config.net_shape(),
-            ad_device: device.clone().autodiff(),
-            device,
-        }
-    }
-
-    /// The autodiff device of the online network.
-    pub fn ad_device(&self) -> &Device {
-        &self.ad_device
-    }
-
-    /// One gradient step on one minibatch at `learning_rate`; returns the new online network, the
-    /// loss and the mean `Q(s, a)` of the batch.
-    pub fn update(
-        &mut self,
-        online: QNet,
-        target: &QNet,
-        learning_rate: f64,
-        batch: &Batch,
-        config: &Config,
-    ) -> (QNet, f32, f32) {
-        let Self { optimizer, huber, shape, device, ad_device } = self;
-        let (shape, device, ad_device) = (&*shape, &*device, &*ad_device);
-        let b = batch.size;
-        // ALGO LOGIC: double-DQN target, no gradient: the online net picks a', the target net
-        // scores it.
-        let next = observations_tensor(&batch.next_obs, b, shape, device);
-        let next_actions = online.valid().forward(next.clone()).argmax(1);
-        let next_q = target.forward(next).gather(1, next_actions);
-        let next_q = next_q.into_data().try_to_vec::<f32>().expect("f32 Q-values");
-        let y: Vec<f32> =
-            (0..b).map(|k| batch.rewards[k] + batch.discounts[k] * next_q[k]).collect();
-
-        let obs = observations_tensor(&batch.obs, b, shape, ad_device);
-        let actions =
-            Tensor::<2, Int>::from_data(TensorData::new(batch.actions.clone(), [b, 1]), ad_device);
-        let q_all = online.forward(obs);
-        let q_sa = q_all.clone().gather(1, actions);
-        let y = Tensor::<2>::from_data(TensorData::new(y, [b, 1]), ad_device);
-        let mut loss = huber.forward(q_sa.clone(), y, Reduction::Mean);
-        // DQfD's large-margin term on the rows the teacher labelled (its demonstrations, and with
-        // `label_own_steps` the learner's own steps): the teacher's action leads by the margin.
-        let labelled = batch.labels.iter().filter(|&&l| l != NO_LABEL).count();
-        if labelled > 0 && config.demo_margin_weight > 0.0 {
-            let margins: Vec<f32> = batch
-                .labels
-                .iter()
-                .flat_map(|&l| {
-                    (0..NUM_ACTIONS as i64).map(move |i| {
-                        if l == NO_LABEL || i == l { 0.0 } else { config.demo_margin }
-                    })
-                })
-                .collect();
-            let margins =
-                Tensor::<2>::from_data(TensorData::new(margins, [b, NUM_ACTIONS]), ad_device);
-            let mask: Vec<f32> =
-                batch.labels.iter().map(|&l| (l != NO_LABEL) as u8 as f32).collect();
-            let mask = Tensor::<2>::from_data(TensorData::new(mask, [b, 1]), ad_device);
-            let labels: Vec<i64> = batch.labels.iter().map(|&l| l.max(0)).collect();
-            let labels = Tensor::<2, Int>::from_data(TensorData::new(labels, [b, 1]), ad_device);
-            let q_teacher = q_all.clone().gather(1, labels);
-            let best_other = (q_all + margins).max_dim(1);
-            let margin_loss = ((best_other - q_teacher) * mask).sum().div_scalar(labelled as f32);
-            loss = loss + margin_loss.mul_scalar(config.demo_margin_weight);
-        }
-        let mean_q = q_sa.inner().mean().into_scalar_f32();
-        let loss_value = loss.clone().inner().into_scalar_f32();
-
-        let grads = GradientsParams::from_grads(loss.backward(), &online);
-        let online = optimizer.step(learning_rate, online, grads);
-        (online, loss_value, mean_q)
-    }
-}
-
-impl Learner {
-    /// One gradient step of distillation ([`crate::distill`]) toward `targets`, a teacher's
-    /// Q-values (`NUM_ACTIONS` a row) for `obs`. With `temperature` 0: the Huber loss on every
-    /// action's Q-value. Above 0: Rusu et al.'s KL divergence between the teacher's and the
-    /// student's `softmax(Q / temperature)`, which weighs the differences between actions (the
-    /// choice) and not their level, plus the Huber loss on each row's mean Q, so the outputs stay
-    /// the teacher's Q-values up to the regression error. Returns the new network and the loss.
-    pub fn regress(
-        &mut self,
-        online: QNet,
-        obs: &[f32],
-        targets: &[f32],
-        temperature: f32,
-        learning_rate: f64,
-    ) -> (QNet, f32) {
-        let b = targets.len() / NUM_ACTIONS;
-        let q = online.forward(observations_tensor(obs, b, &self.shape, &self.ad_device));
-        let targets = Tensor::<2>::from_data(
-            TensorData::new(targets.to_vec(), [b, NUM_ACTIONS]),
-            &self.ad_device,
-        );
-        let loss = if temperature > 0.0 {
-            let p_teacher = softmax(targets.clone().div_scalar(temperature), 1);
-            let log_p_teacher = log_softmax(targets.clone().div_scalar(temperature), 1);
-            let log_p_student = log_softmax(q.clone().div_scalar(temperature), 1);
-            let kl = (p_teacher * (log_p_teacher - log_p_student)).sum_dim(1).mean();
-            let level = self.huber.forward(q.mean_dim(1), targets.mean_dim(1), Reduction::Mean);
-            kl + level
-        } else {
-            self.huber.forward(q, targets, Reduction::Mean)
-        };
-        let loss_value = loss.clone().inner().into_scalar_f32();
-        let grads = GradientsParams::from_grads(loss.backward(), &online);
-        (self.optimizer.step(learning_rate, online, grads), loss_value)
-    }
-}
-
-trait IntoScalarF32 {
-    fn into_scalar_f32(self) -> f32;
-}
-
-impl IntoScalarF32 for Tensor<1> {
-    fn into_scalar_f32(self) -> f32 {
-        self.into_data().try_to_vec::<f32>().expect("f32 scalar")[0]
-    }
 }

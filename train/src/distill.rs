@@ -13,17 +13,22 @@
 
 use burn::module::Module;
 use burn::tensor::Device;
-use depthnav_contract::NUM_ACTIONS;
 use depthnav_contract::action::argmax;
+use depthnav_contract::{NUM_ACTIONS, ObservationSpec};
 use depthnav_policy::{ModelError, QNetwork};
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
-use crate::d3qn::{Learner, greedy_actions};
-use crate::env::Env;
+use crate::config::Config;
+use crate::d3qn::greedy_actions;
+use crate::env::{Env, NavEnv, open_world};
+use crate::learner::Learner;
 use crate::net::{NetShape, QNet};
+use crate::{AnyError, checkpoint};
 
 /// Every setting of a distillation, in one place.
 #[derive(Debug, Clone, PartialEq, clap::Args, Serialize, Deserialize)]
@@ -241,4 +246,98 @@ pub fn distill<E: Env>(
         rounds.push(r);
     }
     Ok((student, rounds))
+}
+
+/// `train distill`: distils `teacher` into one network started from the weight mean of `init`
+/// (fresh without), in the worlds of the training config `config_file`; writes the checkpoint
+/// directory `output` with `distill.json`, the rounds' figures.
+pub fn run(
+    teacher: &Path,
+    init: &[PathBuf],
+    config_file: &Path,
+    settings: &DistillConfig,
+    output: &Path,
+) -> Result<(), AnyError> {
+    let config = Config::from_toml_file(config_file)?;
+    let shape = config.net_shape();
+    let mut teacher_net = QNetwork::load(teacher, &ObservationSpec::DEFAULT)
+        .map_err(|e| format!("{}: {e}", teacher.display()))?;
+    let device = burn::tensor::Device::flex();
+    device.seed(settings.seed);
+    let mut learner = Learner::new(&config, device.clone());
+    let mut members = Vec::new();
+    for dir in init {
+        let (member_config, _) = checkpoint::load_meta(dir)?;
+        if member_config.net_shape() != shape {
+            return Err(format!(
+                "{}: another architecture than {}",
+                dir.display(),
+                config_file.display()
+            )
+            .into());
+        }
+        members.push(checkpoint::load_net(dir, "online", &config, &device)?);
+    }
+    // Averaged off the tape, then forked onto the autodiff device as a fresh trainable network.
+    let student = match QNet::mean_of(&members) {
+        Some(mean) => mean.fork(learner.ad_device()).train(),
+        None => QNet::new(&shape, learner.ad_device()),
+    };
+    let world = open_world(&config.train_map)?;
+    let mut envs = (0..config.num_envs)
+        .map(|i| {
+            NavEnv::new(
+                world.clone(),
+                config.task,
+                ObservationSpec::DEFAULT,
+                settings.seed + i as u64,
+            )
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    println!(
+        "distilling {} into one network ({}) in {}'s worlds: {} rounds of {} states",
+        teacher.display(),
+        if init.is_empty() {
+            "fresh".to_string()
+        } else {
+            format!("from the mean of {} checkpoints", init.len())
+        },
+        config_file.display(),
+        settings.rounds,
+        settings.states_per_round
+    );
+    let clock = Instant::now();
+    let (student, rounds) = distill(
+        settings,
+        &mut teacher_net,
+        student,
+        &shape,
+        &mut learner,
+        &mut envs,
+        config.task.max_steps,
+        |r| {
+            println!(
+                "round {}: {} by the {} ({} episodes, {:.0}% complete); agreement on the new states {:.1}%, \
+                 after training {:.1}% of all; loss {:.4}; {:.0} s",
+                r.round,
+                settings.states_per_round,
+                if r.round == 0 { "teacher" } else { "student" },
+                r.episodes,
+                100.0 * r.success,
+                100.0 * r.agreement_before,
+                100.0 * r.agreement_after,
+                r.loss,
+                clock.elapsed().as_secs_f32()
+            )
+        },
+    )?;
+    let state =
+        checkpoint::RunState { wall_s: clock.elapsed().as_secs_f64(), ..Default::default() };
+    let online = student.valid();
+    checkpoint::save(output, &config, &student, &online, &learner.optimizer, &state)?;
+    let log = output.join("distill.json");
+    let json = serde_json::json!({ "teacher": teacher, "init": init, "config": config_file, "settings": settings, "rounds": rounds });
+    std::fs::write(&log, serde_json::to_string_pretty(&json)?)?;
+    println!("wrote {} (train export {} -o MODEL.onnx)", output.display(), output.display());
+    Ok(())
 }

@@ -11,12 +11,10 @@ use std::path::Path;
 use std::sync::Arc;
 
 use crate::oracle::{ClearanceField, Oracle};
-use depthnav_contract::{
-    ACTIONS, Action, FrameStack, NUM_ACTIONS, ObservationSpec, POLICY_PERIOD_S,
-};
+use crate::task::{TaskConfig, reward};
+use depthnav_contract::{ACTIONS, FrameStack, NUM_ACTIONS, ObservationSpec, POLICY_PERIOD_S};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 use sitl::map::families::{Family, family_room};
 use sitl::map::generate::{RoomConfig, random_room};
 use sitl::sensors::InvalidPixels;
@@ -74,91 +72,6 @@ pub trait Env {
     }
 }
 
-/// When a step's depth frame is taken and when its action's setpoint starts to act, drawn per step
-/// uniformly from `[0, max]`: a camera's frames are up to one camera period old when the policy
-/// reads them (67 ms for the SITL's 15 Hz), and a setpoint reaches the controller after the
-/// companion, the link and the autopilot's loop. All zero (the default): the frame is taken at the
-/// end of the step and the setpoint acts at once, as the paper's simulator does.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Timing {
-    /// Largest age of the frame at the decision, s (below [`POLICY_PERIOD_S`]).
-    pub frame_age_max_s: f32,
-    /// Largest delay before the new setpoint acts, s; the previous one acts until then.
-    pub control_delay_max_s: f32,
-}
-
-impl Timing {
-    /// Whether any timing is drawn.
-    pub fn any(&self) -> bool {
-        self.frame_age_max_s > 0.0 || self.control_delay_max_s > 0.0
-    }
-
-    /// Whether the ages and delays fit in a step: frame age + control delay ≤ the policy period.
-    pub fn fits(&self) -> bool {
-        self.frame_age_max_s >= 0.0
-            && self.control_delay_max_s >= 0.0
-            && self.frame_age_max_s + self.control_delay_max_s <= POLICY_PERIOD_S
-    }
-}
-
-/// Reward and episode settings (the paper's values by default).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct TaskConfig {
-    /// Steps after which an episode is truncated (and counts as a success), 500.
-    pub max_steps: usize,
-    /// Nearest lidar return below which the turning reward applies, m (1.5).
-    pub turn_zone_m: f32,
-    /// Width of the lidar sector, centred straight ahead, whose nearest return decides the zone,
-    /// degrees: 360 (the paper) counts obstacles beside and behind the vehicle too.
-    pub turn_zone_fov_deg: f32,
-    /// Reward of a collision (−10).
-    pub collision_reward: f32,
-    /// Chance that an episode starts at a random free point instead of the map's spawn (0 = paper).
-    pub random_spawn_prob: f32,
-    /// Clearance a random spawn keeps from obstacles and walls, m.
-    pub spawn_clearance_m: f32,
-    /// Chance that an episode flies in a freshly generated random room
-    /// ([`sitl::map::generate`]) instead of the environment's own map (0 = paper).
-    pub room_prob: f32,
-    /// Chance that a random room has a corridor ([`RoomConfig::corridor_prob`]).
-    pub room_corridor_prob: f32,
-    /// Shares of the random rooms' obstacle kinds ([`RoomConfig::kind_weights`]).
-    pub room_kind_weights: [u32; 4],
-    /// Chance that a random room is instead a room of a layout family
-    /// ([`sitl::map::families`]: aisles, offices, crowds, …), the family drawn uniformly (0 = off).
-    pub room_family_prob: f32,
-    /// Invalid pixels drawn into the depth frames (augmentation; off = the paper's clean camera).
-    #[serde(skip)]
-    pub invalid: InvalidPixels,
-    /// Chance that an episode's camera draws [`TaskConfig::invalid`] at all; the others fly a clean
-    /// camera, so clean frames stay in the training distribution (1 = every episode).
-    pub invalid_episode_prob: f32,
-    /// Frame age and control delay, drawn per step ([`Timing`]; off by default).
-    pub timing: Timing,
-}
-
-impl Default for TaskConfig {
-    fn default() -> Self {
-        Self {
-            max_steps: 500,
-            turn_zone_m: 1.5,
-            turn_zone_fov_deg: 360.0,
-            collision_reward: -10.0,
-            random_spawn_prob: 0.0,
-            spawn_clearance_m: 1.0,
-            room_prob: 0.0,
-            room_corridor_prob: RoomConfig::default().corridor_prob,
-            room_kind_weights: RoomConfig::default().kind_weights,
-            room_family_prob: 0.0,
-            invalid: InvalidPixels::default(),
-            invalid_episode_prob: 1.0,
-            timing: Timing::default(),
-        }
-    }
-}
-
 /// The world of a map file, of `room:SEED` (the random training room of that seed,
 /// [`random_room`]) or of `FAMILY:SEED` (a layout family's room, [`family_room`], e.g. `hall:7`):
 /// layouts that are neither the training map nor an unseen map, for choosing checkpoints.
@@ -182,15 +95,9 @@ pub fn load_world(path: &Path) -> Result<World, String> {
     World::load(path).map_err(|e| e.to_string())
 }
 
-/// The paper's reward for taking `action` and ending `nearest_m` from the nearest obstacle.
-pub fn reward(task: &TaskConfig, action: &Action, nearest_m: f32, collided: bool) -> f32 {
-    if collided {
-        task.collision_reward
-    } else if nearest_m >= task.turn_zone_m {
-        action.forward_mps - action.yaw_rate_rps.abs()
-    } else {
-        action.yaw_rate_rps.abs() - action.forward_mps
-    }
+/// [`load_world`], shared between environments, its error naming the file.
+pub fn open_world(path: &Path) -> Result<Arc<World>, String> {
+    load_world(path).map(Arc::new).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// The nearest of the lidar `ranges` (beam 0 straight ahead, evenly spaced counter-clockwise)
@@ -256,7 +163,7 @@ impl NavEnv {
         seed: u64,
     ) -> Result<Self, EnvError> {
         let mut config = SimConfig::default();
-        config.noise.invalid = task.invalid;
+        config.noise.invalid = task.invalid();
         let (cam_w, cam_h) = (config.camera.width, config.camera.height);
         if cam_w < spec.width || cam_h < spec.height {
             return Err(EnvError::CameraTooSmall {
@@ -385,7 +292,7 @@ impl Env for NavEnv {
         if self.task.room_prob > 0.0 && rng.random::<f32>() < self.task.room_prob {
             let rooms = RoomConfig {
                 corridor_prob: self.task.room_corridor_prob,
-                kind_weights: self.task.room_kind_weights,
+                kind_weights: self.task.room_kind_weights.0,
                 ..RoomConfig::default()
             };
             let name = self.rooms_made.to_string();
@@ -412,10 +319,11 @@ impl Env for NavEnv {
         let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
         let seed = rng.random::<u64>();
         // Drawn only when some episodes are clean, so runs with every episode augmented replay.
-        if self.task.invalid.any() && self.task.invalid_episode_prob < 1.0 {
+        let invalid = self.task.invalid();
+        if invalid.any() && self.task.invalid_episode_prob < 1.0 {
             let augmented = rng.random::<f32>() < self.task.invalid_episode_prob;
             self.sim.noise_mut().invalid =
-                if augmented { self.task.invalid } else { InvalidPixels::default() };
+                if augmented { invalid } else { InvalidPixels::default() };
         }
         self.reset_at(position, yaw, seed, obs);
     }
@@ -484,21 +392,7 @@ impl Env for NavEnv {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn reward_is_the_papers() {
-        let task = TaskConfig::default();
-        let fast_left = ACTIONS[0]; // 0.8 m/s, +0.5 rad/s
-        let straight = ACTIONS[2]; // 0.8 m/s, 0
-        assert!((reward(&task, &straight, 3.0, false) - 0.8).abs() < 1e-6);
-        assert!((reward(&task, &fast_left, 3.0, false) - 0.3).abs() < 1e-6);
-        assert!((reward(&task, &fast_left, 1.0, false) + 0.3).abs() < 1e-6);
-        assert!(
-            (reward(&task, &straight, 1.5, false) - 0.8).abs() < 1e-6,
-            "1.5 m is the high-speed zone"
-        );
-        assert_eq!(reward(&task, &straight, 3.0, true), -10.0);
-    }
+    use crate::task::Timing;
 
     #[test]
     fn random_rooms_replace_the_map_for_an_episode_and_the_map_comes_back() {

@@ -10,6 +10,8 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
+use crate::checkpoint::RunState;
+use crate::config::Config;
 use crate::d3qn::{EvalPoint, TrainError};
 use crate::env::EpisodeStats;
 
@@ -25,8 +27,16 @@ pub struct Logs {
 }
 
 impl Logs {
-    /// Opens (or continues) the three logs in `dir`.
-    pub fn open(dir: &Path) -> Result<Self, TrainError> {
+    /// Creates the run directory `dir`, writes the run's `config.toml` there (hyperparameters
+    /// first, as CleanRL logs them) and opens (or continues) the three logs.
+    pub fn open(dir: &Path, config: &Config) -> Result<Self, TrainError> {
+        let io = |path: &Path| {
+            let path = path.to_path_buf();
+            move |source| TrainError::Io { path, source }
+        };
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let config_path = dir.join("config.toml");
+        std::fs::write(&config_path, config.to_toml()).map_err(io(&config_path))?;
         Ok(Self {
             dir: dir.to_path_buf(),
             episodes: open_log(
@@ -171,14 +181,13 @@ impl Progress {
     #[allow(clippy::too_many_arguments)]
     pub fn tick(
         &mut self,
-        global_step: usize,
-        updates: usize,
-        episodes: usize,
+        state: &RunState,
         epsilon: f32,
         loss: f32,
         mean_q: f32,
         last_eval: &[EvalPoint],
     ) {
+        let RunState { global_step, updates, episodes, .. } = *state;
         let (t0, s0, u0) = self.rate_clock;
         let dt = t0.elapsed().as_secs_f32();
         if dt < 1.0 {

@@ -13,9 +13,10 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use train::checkpoint;
 use train::config::Config;
-use train::d3qn;
 use train::env::{Env, EpisodeStats, StepOutcome};
 use train::net::observations_tensor;
+use train::task::TaskConfig;
+use train::{d3qn, learner};
 
 struct TwoPictures {
     rng: ChaCha8Rng,
@@ -89,7 +90,7 @@ fn small_config(total_steps: usize) -> Config {
         hidden: 32,
         eval_every: 1_000,
         eval_episodes: 2,
-        max_steps: 8,
+        task: TaskConfig { max_steps: 8, ..TaskConfig::default() },
         checkpoint_every_s: 3600,
         ..Config::default()
     }
@@ -219,8 +220,10 @@ fn the_large_margin_term_teaches_the_teachers_action() {
         .fold(f32::NEG_INFINITY, f32::max)
         - q[4];
 
-    let (mut td_learner, mut demo_learner) =
-        (d3qn::Learner::new(&config, device.clone()), d3qn::Learner::new(&config, device.clone()));
+    let (mut td_learner, mut demo_learner) = (
+        learner::Learner::new(&config, device.clone()),
+        learner::Learner::new(&config, device.clone()),
+    );
     let td_only =
         td_learner.update(online.clone(), &target, config.learning_rate, &batch, &config).1;
     batch.labels.fill(4);
@@ -262,7 +265,7 @@ fn distillation_teaches_the_teachers_q_values() {
     let mut teacher = depthnav_policy::QNetwork::load(&path, &ObservationSpec::DEFAULT).unwrap();
 
     device.seed(4);
-    let mut learner = d3qn::Learner::new(&config, device.clone());
+    let mut learner = learner::Learner::new(&config, device.clone());
     let student = train::net::QNet::new(&shape, learner.ad_device());
     let mut envs: Vec<TwoPictures> = (0..2).map(TwoPictures::new).collect();
     let settings = DistillConfig {

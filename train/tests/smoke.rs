@@ -9,7 +9,8 @@ use depthnav_contract::ObservationSpec;
 use depthnav_policy::QNetwork;
 use sitl::world::World;
 use train::config::Config;
-use train::env::{Env, NavEnv, TaskConfig};
+use train::env::{Env, NavEnv};
+use train::task::TaskConfig;
 use train::{checkpoint, d3qn, eval, onnx};
 
 fn map(name: &str) -> PathBuf {
@@ -29,8 +30,7 @@ fn train_export_eval_on_the_simulator() {
         train_frequency: 4,
         eval_every: 200,
         eval_episodes: 1,
-        max_steps: 60,
-        random_spawn_prob: 0.5,
+        task: TaskConfig { max_steps: 60, random_spawn_prob: 0.5, ..TaskConfig::default() },
         train_map: map("train.toml"),
         eval_maps: vec![map("map_a.toml")],
         ..Config::default()
@@ -38,9 +38,9 @@ fn train_export_eval_on_the_simulator() {
     let spec = ObservationSpec::DEFAULT;
     let world = Arc::new(World::load(&config.train_map).unwrap());
     let envs: Vec<NavEnv> =
-        (0..2).map(|i| NavEnv::new(world.clone(), config.task(), spec, i).unwrap()).collect();
+        (0..2).map(|i| NavEnv::new(world.clone(), config.task, spec, i).unwrap()).collect();
     let eval_world = Arc::new(World::load(&config.eval_maps[0]).unwrap());
-    let eval_task = TaskConfig { random_spawn_prob: 0.0, ..config.task() };
+    let eval_task = TaskConfig { random_spawn_prob: 0.0, ..config.task };
     let eval_envs = vec![NavEnv::new(eval_world, eval_task, spec, 9).unwrap()];
     assert_eq!(envs[0].observation_len(), spec.observation_len());
 

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use depthnav_contract::{DepthFrame, WireError};
 
 pub use record::Recorder;
-pub use replay::{ReplaySource, StreamDecoder};
+pub use replay::ReplaySource;
 pub use udp::UdpSource;
 
 /// A depth frame and when it arrived.

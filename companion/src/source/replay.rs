@@ -1,59 +1,13 @@
 //! Playing a recorded depth stream (frames back to back in the wire format) as if a camera sent it.
 
 use std::fs::File;
-use std::io::{self, BufReader, Read};
+use std::io::{self, BufReader};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use depthnav_contract::{DepthFrame, WireError};
+use depthnav_contract::{DepthFrame, StreamDecoder};
 
-use super::{DepthSource, InvalidFrame, Received, SourceEvent, SourceStats};
-
-/// Splits a byte stream into frames, resynchronising after damaged bytes.
-pub struct StreamDecoder<R> {
-    reader: R,
-    buf: Vec<u8>,
-    eof: bool,
-}
-
-impl<R: Read> StreamDecoder<R> {
-    /// Decodes frames from `reader`.
-    pub fn new(reader: R) -> Self {
-        Self { reader, buf: Vec::new(), eof: false }
-    }
-
-    /// The next frame, an invalid stretch of bytes (skipped), or `None` at a clean end of stream.
-    pub fn next_frame(&mut self) -> io::Result<Option<Result<DepthFrame, InvalidFrame>>> {
-        loop {
-            if self.buf.is_empty() && self.eof {
-                return Ok(None);
-            }
-            match DepthFrame::check(&self.buf) {
-                Ok(len) => {
-                    let (frame, _) =
-                        DepthFrame::decode(&self.buf[..len]).map_err(io::Error::other)?;
-                    self.buf.drain(..len);
-                    return Ok(Some(Ok(frame)));
-                }
-                Err(WireError::Incomplete { have, need }) if !self.eof => {
-                    let mut chunk = (&mut self.reader).take((need - have) as u64);
-                    if chunk.read_to_end(&mut self.buf)? == 0 {
-                        self.eof = true;
-                    }
-                }
-                Err(e @ WireError::Incomplete { .. }) => {
-                    self.buf.clear();
-                    return Ok(Some(Err(e.into())));
-                }
-                Err(e) => {
-                    let skip = DepthFrame::resync_offset(&self.buf).min(self.buf.len());
-                    self.buf.drain(..skip);
-                    return Ok(Some(Err(e.into())));
-                }
-            }
-        }
-    }
-}
+use super::{DepthSource, Received, SourceEvent, SourceStats};
 
 /// Plays a recorded file, each frame at its recorded time offset divided by `speed`.
 pub struct ReplaySource {
@@ -96,7 +50,7 @@ impl DepthSource for ReplaySource {
             match self.frames.next_frame()? {
                 Some(Ok(frame)) => self.pending = Some(frame),
                 Some(Err(e)) => {
-                    let event = SourceEvent::Invalid(e);
+                    let event = SourceEvent::Invalid(e.into());
                     self.stats.count(&event);
                     return Ok(event);
                 }

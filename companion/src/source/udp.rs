@@ -112,12 +112,12 @@ fn record(recorder: &mut Option<Recorder>, datagram: &[u8]) {
 mod tests {
     use std::fs::OpenOptions;
 
-    use depthnav_contract::DepthImage;
+    use depthnav_contract::{CAMERA, DepthImage};
 
     use super::*;
 
     fn encoded(counter: u32) -> Vec<u8> {
-        let image = DepthImage { width: 64, height: 48, data: vec![2.0; 64 * 48] };
+        let image = DepthImage::filled(CAMERA.width, CAMERA.height, 2.0);
         let frame = DepthFrame {
             counter,
             timestamp_us: 1_000_000 + u64::from(counter) * 66_667,

@@ -12,7 +12,7 @@
 //! - [`vehicle`]: quadrotor rigid body, motors, and the cascaded ArduCopter-style controller.
 //! - [`sensors`]: depth camera and planar lidar by ray casting, with an optional noise model.
 //! - [`sim`]: the headless stepping API (setpoint in, time advanced, sensors and collisions out).
-//! - [`render`]: top-down map pictures with trajectories.
+//! - [`render`]: top-down map pictures with trajectories, the trajectory CSV and the plotters font.
 #![warn(missing_docs)]
 
 pub mod map;

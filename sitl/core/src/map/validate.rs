@@ -2,11 +2,10 @@
 
 use std::collections::HashMap;
 
+use super::error::MapErrorKind;
+pub use super::error::SPAWN_CLEARANCE;
 use super::model::{Map, ObstacleShape};
-use super::parse::MapErrorKind;
 
-/// Least distance from the spawn point to any obstacle or boundary wall, m.
-pub const SPAWN_CLEARANCE: f32 = 0.5;
 /// Least room between the flight altitude and the floor or the ceiling, m.
 pub const ALTITUDE_MARGIN: f32 = 0.5;
 

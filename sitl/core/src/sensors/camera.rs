@@ -1,13 +1,14 @@
 //! The forward depth camera: a pinhole model that reports planar depth (distance along the optical
 //! axis, as stereo and structured-light cameras do), metres as f32, no return = max range.
 
-use depthnav_contract::DepthImage;
+use depthnav_contract::{CAMERA, DepthImage};
 use nalgebra::UnitQuaternion;
 
 use super::columns::ColumnCaster;
 use crate::world::World;
 
-/// Depth camera settings. Defaults: 64×48 px, 90° horizontal field of view, 0.1–10 m, 15 Hz.
+/// Depth camera settings. Defaults: the shipped model's [`CAMERA`] (64×48 px, 90° horizontal field
+/// of view), 0.1–10 m, 15 Hz.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CameraConfig {
     /// Image width, pixels (64).
@@ -27,9 +28,9 @@ pub struct CameraConfig {
 impl Default for CameraConfig {
     fn default() -> Self {
         Self {
-            width: 64,
-            height: 48,
-            hfov_deg: 90.0,
+            width: CAMERA.width,
+            height: CAMERA.height,
+            hfov_deg: CAMERA.hfov_deg,
             min_range_m: 0.1,
             max_range_m: 10.0,
             rate_hz: 15.0,

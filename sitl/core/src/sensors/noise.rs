@@ -136,6 +136,7 @@ impl NoiseConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use depthnav_contract::CAMERA;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
@@ -146,7 +147,7 @@ mod tests {
     #[test]
     fn each_kind_of_invalid_pixels_appears_and_off_changes_nothing() {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let (w, h) = (64, 48);
+        let (w, h) = (CAMERA.width, CAMERA.height);
         let mut data = vec![5.0; w * h];
         InvalidPixels::default().apply(&mut rng, &mut data, w, h);
         assert_eq!(invalid_share(&data), 0.0);

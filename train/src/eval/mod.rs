@@ -16,7 +16,11 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::env::{Env, EnvError, NavEnv, TaskConfig, Timing, load_world};
+pub mod job;
+pub mod shard;
+
+use crate::env::{Env, EnvError, NavEnv, load_world};
+use crate::task::{TaskConfig, Timing};
 use sitl::sensors::InvalidPixels;
 
 /// One trial.
@@ -180,13 +184,8 @@ pub fn fly_trials(
     let world = load_world(map_path).map_err(EvalError::Map)?;
     let world = Arc::new(world);
     let spec: ObservationSpec = *policy.spec();
-    let task = TaskConfig {
-        max_steps,
-        random_spawn_prob: 0.0,
-        invalid: conditions.invalid,
-        timing: conditions.timing,
-        ..TaskConfig::default()
-    };
+    let task = TaskConfig { max_steps, timing: conditions.timing, ..TaskConfig::default() }
+        .with_invalid(conditions.invalid);
     // The environment's seed only places the idle vehicle: every trial reseeds the simulator.
     let mut env = NavEnv::new(world.clone(), task, spec, 0)?;
     env.record_trajectories(true);

@@ -3,15 +3,15 @@
 //!
 //! The trials are numbered map-major (map `k`, trial `t` → `k × trials + t`); shard `I` of `N`
 //! flies those whose number is `I` modulo `N`. A trial's heading and simulator seed depend on its
-//! map's seed stream and its index only ([`eval::trial_starts`]), so a shard flies its trials
+//! map's seed stream and its index only ([`super::trial_starts`]), so a shard flies its trials
 //! exactly as the whole evaluation does, and the merge equals it.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
+use super::MapResult;
 use serde::{Deserialize, Serialize};
-use train::eval::{self, MapResult};
 
 /// Which share of an evaluation's trials one job flies: `I/N`, 0-based `I < N`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -84,7 +84,7 @@ pub struct Report {
 
 /// Writes `report` as `eval.json` and its table as `table.md` into `out`; returns the table.
 pub fn write(report: &Report, out: &Path) -> Result<String, String> {
-    let table = eval::table(&report.maps);
+    let table = super::table(&report.maps);
     // Through a `Value`, as `train eval` always wrote it: keys sorted, an f32 as the f64 it is
     // (`129.1999969482422`, which reads back as the same f32).
     let json = serde_json::to_value(report)
