@@ -10,6 +10,7 @@
 //! - [`replay`]: the replay buffer.
 //! - [`learner`]: one gradient step (Adam, the TD and margin losses, distillation's regression).
 //! - [`d3qn`]: the training loop, top to bottom.
+//! - [`demos`]: DQfD's teacher and demonstrations.
 //! - [`distill`]: one network learns an ensemble's Q-values (policy distillation, DAgger rounds).
 //! - [`checkpoint`]: saving and resuming a run.
 //! - [`onnx`]: writing the policy as ONNX (run by [`depthnav_policy::QNetwork`], as on the drone).
@@ -27,6 +28,7 @@ pub mod bench;
 pub mod checkpoint;
 pub mod config;
 pub mod d3qn;
+pub mod demos;
 pub mod distill;
 pub mod env;
 pub mod eval;
