@@ -34,38 +34,18 @@ use crate::demos::{Tutor, demonstrations};
 use crate::env::{Env, EpisodeStats};
 use crate::learner::Learner;
 use crate::net::{NetShape, QNet, observations_tensor};
-use crate::progress::{Logs, Progress, Rates};
+use crate::progress::{EvalPoint, LogError, Logs, Progress, Rates};
 use crate::replay::{Batch, NStepQueue, ReplayBuffer};
 
 /// Why a run stopped early.
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
     /// Writing logs or the run directory failed.
-    #[error("run directory {path}: {source}")]
-    Io {
-        /// The file or directory.
-        path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] LogError),
     /// A checkpoint could not be written or resumed from.
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
-}
-
-/// Figures of one periodic evaluation on one map.
-#[derive(Debug, Clone, Serialize)]
-pub struct EvalPoint {
-    /// Environment steps when it ran.
-    pub global_step: usize,
-    /// Index of the map in `eval_maps`.
-    pub map: usize,
-    /// Episodes that reached the step limit, as a share.
-    pub success_rate: f32,
-    /// Mean episode length, steps.
-    pub mean_steps: f32,
-    /// Mean episode return.
-    pub mean_return: f32,
 }
 
 /// What a finished (or stopped) run reports.

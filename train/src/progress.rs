@@ -9,14 +9,39 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
 
 use crate::checkpoint::RunState;
 use crate::config::Config;
-use crate::d3qn::{EvalPoint, TrainError};
 use crate::env::EpisodeStats;
 
 /// Episodes whose return and success the live figures average.
 const RECENT_EPISODES: usize = 20;
+
+/// A file of the run directory that could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("run directory {path}: {source}")]
+pub struct LogError {
+    /// The file or directory.
+    pub path: PathBuf,
+    /// The cause.
+    pub source: std::io::Error,
+}
+
+/// Figures of one periodic evaluation on one map (a row of `eval.csv`).
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalPoint {
+    /// Environment steps when it ran.
+    pub global_step: usize,
+    /// Index of the map in `eval_maps`.
+    pub map: usize,
+    /// Episodes that reached the step limit, as a share.
+    pub success_rate: f32,
+    /// Mean episode length, steps.
+    pub mean_steps: f32,
+    /// Mean episode return.
+    pub mean_return: f32,
+}
 
 /// The run's CSV logs, buffered.
 pub struct Logs {
@@ -29,10 +54,10 @@ pub struct Logs {
 impl Logs {
     /// Creates the run directory `dir`, writes the run's `config.toml` there (hyperparameters
     /// first, as CleanRL logs them) and opens (or continues) the three logs.
-    pub fn open(dir: &Path, config: &Config) -> Result<Self, TrainError> {
+    pub fn open(dir: &Path, config: &Config) -> Result<Self, LogError> {
         let io = |path: &Path| {
             let path = path.to_path_buf();
-            move |source| TrainError::Io { path, source }
+            move |source| LogError { path, source }
         };
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let config_path = dir.join("config.toml");
@@ -61,14 +86,14 @@ impl Logs {
         stats: &EpisodeStats,
         success: bool,
         epsilon: f32,
-    ) -> Result<(), TrainError> {
+    ) -> Result<(), LogError> {
         let fast = stats.fast_steps as f32 / stats.steps.max(1) as f32;
         writeln!(
             self.episodes,
             "{global_step},{episode},{:.3},{},{},{:.2},{fast:.3},{epsilon:.4}",
             stats.return_, stats.steps, success as u8, stats.distance_m,
         )
-        .map_err(|source| TrainError::Io { path: self.dir.clone(), source })
+        .map_err(|source| LogError { path: self.dir.clone(), source })
     }
 
     /// One gradient update's figures (the loop writes every 100th).
@@ -79,48 +104,48 @@ impl Logs {
         loss: f32,
         mean_q: f32,
         rates: Rates,
-    ) -> Result<(), TrainError> {
+    ) -> Result<(), LogError> {
         writeln!(
             self.updates,
             "{global_step},{update},{loss:.5},{mean_q:.3},{:.2},{:.1}",
             rates.updates_per_s, rates.steps_per_s
         )
-        .map_err(|source| TrainError::Io { path: self.dir.clone(), source })
+        .map_err(|source| LogError { path: self.dir.clone(), source })
     }
 
     /// One periodic evaluation, a row per map.
-    pub fn evaluation(&mut self, points: &[EvalPoint]) -> Result<(), TrainError> {
+    pub fn evaluation(&mut self, points: &[EvalPoint]) -> Result<(), LogError> {
         for p in points {
             writeln!(
                 self.eval,
                 "{},{},{:.3},{:.1},{:.2}",
                 p.global_step, p.map, p.success_rate, p.mean_steps, p.mean_return
             )
-            .map_err(|source| TrainError::Io { path: self.dir.clone(), source })?;
+            .map_err(|source| LogError { path: self.dir.clone(), source })?;
         }
         Ok(())
     }
 
     /// Writes what is buffered (at every checkpoint).
-    pub fn flush(&mut self) -> Result<(), TrainError> {
+    pub fn flush(&mut self) -> Result<(), LogError> {
         for f in [&mut self.episodes, &mut self.updates, &mut self.eval] {
-            f.flush().map_err(|source| TrainError::Io { path: self.dir.clone(), source })?;
+            f.flush().map_err(|source| LogError { path: self.dir.clone(), source })?;
         }
         Ok(())
     }
 }
 
 /// Opens `dir/name` for appending, writing `header` first when the file is new.
-fn open_log(dir: &Path, name: &str, header: &str) -> Result<File, TrainError> {
+fn open_log(dir: &Path, name: &str, header: &str) -> Result<File, LogError> {
     let path = dir.join(name);
     let fresh = !path.exists();
     let mut f = File::options()
         .create(true)
         .append(true)
         .open(&path)
-        .map_err(|source| TrainError::Io { path: path.clone(), source })?;
+        .map_err(|source| LogError { path: path.clone(), source })?;
     if fresh {
-        writeln!(f, "{header}").map_err(|source| TrainError::Io { path, source })?;
+        writeln!(f, "{header}").map_err(|source| LogError { path, source })?;
     }
     Ok(f)
 }
