@@ -1,30 +1,43 @@
 //! Per-link stream rates: which telemetry messages a link gets, and when.
 //!
-//! Unlike ArduCopter, whose streams are silent until a ground station asks (SRn_* = 0 on SITL's
-//! extra ports), every link gets [`DEFAULT_RATES`] from the start, so a bare pymavlink script sees
-//! ATTITUDE and positions without asking. REQUEST_DATA_STREAM sets ArduPilot's stream groups;
-//! SET_MESSAGE_INTERVAL sets one message; both per link. Rates are in simulated time. The
-//! messages themselves are built by [`telemetry`](super::telemetry).
+//! Unlike ArduCopter, whose streams are silent until a ground station asks (its SRn_* defaults
+//! are 0; MAVProxy then asks for every group at 4 Hz), every link gets [`DEFAULT_RATES`] from the
+//! start, so a bare pymavlink script (or MAVSDK, DroneKit) sees positions, GPS, battery, EKF and RC
+//! without asking. REQUEST_DATA_STREAM sets ArduPilot's stream groups ([`stream_group`], as
+//! `GCS_MAVLink_Parameters.cpp` groups them); SET_MESSAGE_INTERVAL sets one message; both per link.
+//! Rates are in simulated time. The messages themselves are built by
+//! [`telemetry`](super::telemetry).
 
 // REQUEST_DATA_STREAM is deprecated in MAVLink but ArduPilot and MAVProxy still use it.
 #![allow(deprecated)]
 
 use mavlink::MessageData;
 use mavlink::dialects::ardupilotmega::{
-    ATTITUDE_DATA, DISTANCE_SENSOR_DATA, EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA,
-    GPS_RAW_INT_DATA, HEARTBEAT_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA,
-    MISSION_CURRENT_DATA, MavDataStream, SYS_STATUS_DATA, SYSTEM_TIME_DATA, VFR_HUD_DATA,
+    ATTITUDE_DATA, BATTERY_STATUS_DATA, DISTANCE_SENSOR_DATA, EKF_STATUS_REPORT_DATA,
+    EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA, GPS_RAW_INT_DATA, HEARTBEAT_DATA,
+    HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, MISSION_CURRENT_DATA, MavDataStream,
+    POSITION_TARGET_LOCAL_NED_DATA, RC_CHANNELS_DATA, SERVO_OUTPUT_RAW_DATA, SYS_STATUS_DATA,
+    SYSTEM_TIME_DATA, VFR_HUD_DATA,
 };
 
 /// Messages that can be streamed, each with its unrequested rate, Hz (0 = off until asked).
-pub const DEFAULT_RATES: [(u32, f32); 12] = [
+/// GPS_RAW_INT goes with SYS_STATUS (one group, SR_EXT_STAT, one rate); RC_CHANNELS and
+/// SERVO_OUTPUT_RAW (SR_RC_CHAN) at 2 Hz; BATTERY_STATUS and EKF_STATUS_REPORT (SR_EXTRA3),
+/// slow-changing, at 1 Hz; POSITION_TARGET_LOCAL_NED (in no group on ArduCopter: asked for by
+/// SET_MESSAGE_INTERVAL) at 2 Hz while in GUIDED, since nothing is built outside it.
+pub const DEFAULT_RATES: [(u32, f32); 17] = [
     (HEARTBEAT_DATA::ID, 1.0),
     (SYS_STATUS_DATA::ID, 2.0),
     (ATTITUDE_DATA::ID, 4.0),
     (LOCAL_POSITION_NED_DATA::ID, 4.0),
     (GLOBAL_POSITION_INT_DATA::ID, 4.0),
     (VFR_HUD_DATA::ID, 4.0),
-    (GPS_RAW_INT_DATA::ID, 0.0),
+    (GPS_RAW_INT_DATA::ID, 2.0),
+    (BATTERY_STATUS_DATA::ID, 1.0),
+    (EKF_STATUS_REPORT_DATA::ID, 1.0),
+    (RC_CHANNELS_DATA::ID, 2.0),
+    (SERVO_OUTPUT_RAW_DATA::ID, 2.0),
+    (POSITION_TARGET_LOCAL_NED_DATA::ID, 2.0),
     (SYSTEM_TIME_DATA::ID, 0.0),
     (MISSION_CURRENT_DATA::ID, 0.0),
     (DISTANCE_SENSOR_DATA::ID, 0.0),
@@ -32,33 +45,36 @@ pub const DEFAULT_RATES: [(u32, f32); 12] = [
     (HOME_POSITION_DATA::ID, 0.0),
 ];
 
-/// ArduCopter's stream groups (`MAV_DATA_STREAM`), limited to the messages above.
-fn stream_group(stream: MavDataStream) -> &'static [u32] {
+const EXTENDED_STATUS: &[u32] = &[
+    SYS_STATUS_DATA::ID,
+    GPS_RAW_INT_DATA::ID,
+    MISSION_CURRENT_DATA::ID,
+    EXTENDED_SYS_STATE_DATA::ID,
+];
+const POSITION: &[u32] = &[GLOBAL_POSITION_INT_DATA::ID, LOCAL_POSITION_NED_DATA::ID];
+const RC_CHANNELS: &[u32] = &[SERVO_OUTPUT_RAW_DATA::ID, RC_CHANNELS_DATA::ID];
+const EXTRA1: &[u32] = &[ATTITUDE_DATA::ID];
+const EXTRA2: &[u32] = &[VFR_HUD_DATA::ID];
+const EXTRA3: &[u32] = &[
+    SYSTEM_TIME_DATA::ID,
+    DISTANCE_SENSOR_DATA::ID,
+    BATTERY_STATUS_DATA::ID,
+    EKF_STATUS_REPORT_DATA::ID,
+];
+
+/// ArduCopter's stream groups (`MAV_DATA_STREAM`), limited to the messages above; ALL is every
+/// group. (EXTENDED_SYS_STATE is in EXTENDED_STATUS here; ArduPilot's table has it in none.)
+fn stream_group(stream: MavDataStream) -> &'static [&'static [u32]] {
     match stream {
-        MavDataStream::MAV_DATA_STREAM_EXTENDED_STATUS => &[
-            SYS_STATUS_DATA::ID,
-            GPS_RAW_INT_DATA::ID,
-            MISSION_CURRENT_DATA::ID,
-            EXTENDED_SYS_STATE_DATA::ID,
-        ],
-        MavDataStream::MAV_DATA_STREAM_POSITION => {
-            &[GLOBAL_POSITION_INT_DATA::ID, LOCAL_POSITION_NED_DATA::ID]
+        MavDataStream::MAV_DATA_STREAM_EXTENDED_STATUS => &[EXTENDED_STATUS],
+        MavDataStream::MAV_DATA_STREAM_POSITION => &[POSITION],
+        MavDataStream::MAV_DATA_STREAM_RC_CHANNELS => &[RC_CHANNELS],
+        MavDataStream::MAV_DATA_STREAM_EXTRA1 => &[EXTRA1],
+        MavDataStream::MAV_DATA_STREAM_EXTRA2 => &[EXTRA2],
+        MavDataStream::MAV_DATA_STREAM_EXTRA3 => &[EXTRA3],
+        MavDataStream::MAV_DATA_STREAM_ALL => {
+            &[EXTENDED_STATUS, POSITION, RC_CHANNELS, EXTRA1, EXTRA2, EXTRA3]
         }
-        MavDataStream::MAV_DATA_STREAM_EXTRA1 => &[ATTITUDE_DATA::ID],
-        MavDataStream::MAV_DATA_STREAM_EXTRA2 => &[VFR_HUD_DATA::ID],
-        MavDataStream::MAV_DATA_STREAM_EXTRA3 => &[SYSTEM_TIME_DATA::ID, DISTANCE_SENSOR_DATA::ID],
-        MavDataStream::MAV_DATA_STREAM_ALL => &[
-            SYS_STATUS_DATA::ID,
-            GPS_RAW_INT_DATA::ID,
-            MISSION_CURRENT_DATA::ID,
-            EXTENDED_SYS_STATE_DATA::ID,
-            GLOBAL_POSITION_INT_DATA::ID,
-            LOCAL_POSITION_NED_DATA::ID,
-            ATTITUDE_DATA::ID,
-            VFR_HUD_DATA::ID,
-            SYSTEM_TIME_DATA::ID,
-            DISTANCE_SENSOR_DATA::ID,
-        ],
         _ => &[],
     }
 }
@@ -129,7 +145,7 @@ impl Streams {
         start: bool,
         now_s: f64,
     ) {
-        for id in stream_group(stream) {
+        for id in stream_group(stream).iter().copied().flatten() {
             if let Some(i) = Self::slot(*id) {
                 self.interval_s[i] = if start { rate_to_interval(rate_hz as f32) } else { None };
                 self.next_s[i] = now_s;
@@ -165,7 +181,7 @@ mod tests {
         assert!(
             sent.contains(&ATTITUDE_DATA::ID)
                 && sent.contains(&HEARTBEAT_DATA::ID)
-                && !sent.contains(&GPS_RAW_INT_DATA::ID)
+                && !sent.contains(&SYSTEM_TIME_DATA::ID)
         );
         assert_eq!(s.interval_us(ATTITUDE_DATA::ID), 250_000);
         assert!(s.set_interval(ATTITUDE_DATA::ID, 50_000.0, 0.0));
@@ -180,5 +196,50 @@ mod tests {
         assert!(!s.set_interval(12345, 1000.0, 1.0));
         s.request_data_stream(MavDataStream::MAV_DATA_STREAM_EXTRA3, 2, true, 1.0);
         assert_eq!(s.interval_us(SYSTEM_TIME_DATA::ID), 500_000);
+    }
+
+    #[test]
+    fn defaults_stream_what_arducopter_sitl_tools_wait_on() {
+        let s = Streams::default();
+        for (id, us) in [
+            (GPS_RAW_INT_DATA::ID, 500_000),
+            (BATTERY_STATUS_DATA::ID, 1_000_000),
+            (EKF_STATUS_REPORT_DATA::ID, 1_000_000),
+            (RC_CHANNELS_DATA::ID, 500_000),
+            (SERVO_OUTPUT_RAW_DATA::ID, 500_000),
+            (POSITION_TARGET_LOCAL_NED_DATA::ID, 500_000),
+        ] {
+            assert_eq!(s.interval_us(id), us, "message {id}");
+        }
+        assert_eq!(s.interval_us(HOME_POSITION_DATA::ID), -1, "streamable, off");
+    }
+
+    #[test]
+    fn groups_hold_the_new_messages_as_arducopter_does() {
+        let mut s = Streams::default();
+        let group = |stream| stream_group(stream).concat();
+        assert!(
+            group(MavDataStream::MAV_DATA_STREAM_EXTENDED_STATUS).contains(&GPS_RAW_INT_DATA::ID)
+        );
+        assert_eq!(
+            group(MavDataStream::MAV_DATA_STREAM_RC_CHANNELS),
+            [SERVO_OUTPUT_RAW_DATA::ID, RC_CHANNELS_DATA::ID]
+        );
+        let extra3 = group(MavDataStream::MAV_DATA_STREAM_EXTRA3);
+        assert!(extra3.contains(&BATTERY_STATUS_DATA::ID));
+        assert!(extra3.contains(&EKF_STATUS_REPORT_DATA::ID));
+        // Every group message is streamable, and ALL is every group.
+        let all = group(MavDataStream::MAV_DATA_STREAM_ALL);
+        assert!(all.iter().all(|id| Streams::streamable(*id)));
+        assert!(
+            !all.contains(&POSITION_TARGET_LOCAL_NED_DATA::ID)
+                && all.contains(&RC_CHANNELS_DATA::ID)
+        );
+        s.request_data_stream(MavDataStream::MAV_DATA_STREAM_RC_CHANNELS, 0, false, 0.0);
+        assert_eq!(s.interval_us(RC_CHANNELS_DATA::ID), -1);
+        assert_eq!(s.interval_us(SERVO_OUTPUT_RAW_DATA::ID), -1);
+        s.request_data_stream(MavDataStream::MAV_DATA_STREAM_ALL, 10, true, 0.0);
+        assert_eq!(s.interval_us(EKF_STATUS_REPORT_DATA::ID), 100_000);
+        assert_eq!(s.interval_us(SERVO_OUTPUT_RAW_DATA::ID), 100_000);
     }
 }

@@ -1,22 +1,29 @@
 //! Telemetry: the vehicle's state, gathered once per step into a [`Snapshot`], as MAVLink
 //! messages. [`build`] is the one place a streamed or requested message id becomes a message;
-//! which ids a link gets, and when, is [`streams`](super::streams)'.
+//! which ids a link gets, and when, is [`streams`](super::streams)'. Navigation messages
+//! (positions, attitude, GPS, lidar, home) and HEARTBEAT are here; [`status`] has the health
+//! reports (SYS_STATUS, BATTERY_STATUS, EKF_STATUS_REPORT), [`control`] what the controller is
+//! asked and does (POSITION_TARGET_LOCAL_NED, RC_CHANNELS, SERVO_OUTPUT_RAW).
+
+mod control;
+mod status;
 
 use std::f32::consts::TAU;
 
 use mavlink::MessageData;
 use mavlink::dialects::ardupilotmega::{
-    ATTITUDE_DATA, AUTOPILOT_VERSION_DATA, DISTANCE_SENSOR_DATA, EXTENDED_SYS_STATE_DATA,
-    GLOBAL_POSITION_INT_DATA, GPS_RAW_INT_DATA, GpsFixType, HEARTBEAT_DATA, HOME_POSITION_DATA,
+    ATTITUDE_DATA, AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA, DISTANCE_SENSOR_DATA,
+    EKF_STATUS_REPORT_DATA, EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA,
+    GPS_GLOBAL_ORIGIN_DATA, GPS_RAW_INT_DATA, GpsFixType, HEARTBEAT_DATA, HOME_POSITION_DATA,
     LOCAL_POSITION_NED_DATA, MISSION_CURRENT_DATA, MavAutopilot, MavDistanceSensor, MavMessage,
-    MavModeFlag, MavProtocolCapability, MavSensorOrientation, MavState, MavSysStatusSensor,
-    MavSysStatusSensorExtended, MavType, MavVtolState, MissionState, SYS_STATUS_DATA,
-    SYSTEM_TIME_DATA, VFR_HUD_DATA,
+    MavModeFlag, MavProtocolCapability, MavSensorOrientation, MavState, MavType, MavVtolState,
+    MissionState, POSITION_TARGET_LOCAL_NED_DATA, RC_CHANNELS_DATA, SERVO_OUTPUT_RAW_DATA,
+    SYS_STATUS_DATA, SYSTEM_TIME_DATA, VFR_HUD_DATA,
 };
 
 use depthnav_contract::frames::{enu_to_ned, enu_yaw_to_ned};
 
-use super::autopilot::{Autopilot, LandedState, Mode};
+use super::autopilot::{Autopilot, GuidedTarget, LandedState, Mode};
 use super::copter;
 use super::geo::GeoOrigin;
 
@@ -76,6 +83,11 @@ pub struct Snapshot {
     pub landed_state: LandedState,
     /// Throttle, percent of full thrust.
     pub throttle_pct: u16,
+    /// Each motor's thrust as a share of its full thrust (0–1), in ArduCopter's QUAD/X order
+    /// (1 front-right, 2 back-left, 3 front-left, 4 back-right).
+    pub motor_share: [f32; 4],
+    /// What GUIDED flies now (world ENU); `None` outside GUIDED.
+    pub guided: Option<GuidedTarget>,
     /// Lidar nearest return, m; `None` when the lidar has failed.
     pub lidar_min_m: Option<f32>,
     /// Lidar range, m.
@@ -93,12 +105,13 @@ impl Snapshot {
         (self.time_s * 1000.0) as u32
     }
 
+    /// A world ENU point in the local NED frame (origin home), m.
+    fn relative_ned(&self, p: [f32; 3]) -> [f32; 3] {
+        enu_to_ned([p[0] - self.home[0], p[1] - self.home[1], p[2] - self.home[2]])
+    }
+
     fn local_ned(&self) -> [f32; 3] {
-        enu_to_ned([
-            self.position[0] - self.home[0],
-            self.position[1] - self.home[1],
-            self.position[2] - self.home[2],
-        ])
+        self.relative_ned(self.position)
     }
 
     fn global(&self) -> (i32, i32, i32, i32) {
@@ -120,7 +133,12 @@ impl Snapshot {
 pub fn build(message_id: u32, s: &Snapshot) -> Option<MavMessage> {
     Some(match message_id {
         HEARTBEAT_DATA::ID => heartbeat(s),
-        SYS_STATUS_DATA::ID => sys_status(s),
+        SYS_STATUS_DATA::ID => status::sys_status(s),
+        BATTERY_STATUS_DATA::ID => status::battery_status(s),
+        EKF_STATUS_REPORT_DATA::ID => status::ekf_status_report(),
+        POSITION_TARGET_LOCAL_NED_DATA::ID => control::position_target_local_ned(s)?,
+        RC_CHANNELS_DATA::ID => control::rc_channels(s),
+        SERVO_OUTPUT_RAW_DATA::ID => control::servo_output_raw(s),
         SYSTEM_TIME_DATA::ID => MavMessage::SYSTEM_TIME(SYSTEM_TIME_DATA {
             time_unix_usec: s.boot_unix_us + (s.time_s * 1e6) as u64,
             time_boot_ms: s.time_boot_ms(),
@@ -223,6 +241,7 @@ pub fn build(message_id: u32, s: &Snapshot) -> Option<MavMessage> {
             landed_state: copter::landed_state(s.landed_state),
         }),
         HOME_POSITION_DATA::ID => home_position(s),
+        GPS_GLOBAL_ORIGIN_DATA::ID => gps_global_origin(s),
         AUTOPILOT_VERSION_DATA::ID => autopilot_version(),
         _ => return None,
     })
@@ -254,57 +273,6 @@ pub fn heartbeat(s: &Snapshot) -> MavMessage {
         base_mode: base,
         system_status,
         mavlink_version: 3,
-    })
-}
-
-fn sys_status(s: &Snapshot) -> MavMessage {
-    use MavSysStatusSensor as S;
-    let always = S::MAV_SYS_STATUS_SENSOR_3D_GYRO
-        | S::MAV_SYS_STATUS_SENSOR_3D_ACCEL
-        | S::MAV_SYS_STATUS_SENSOR_3D_MAG
-        | S::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-        | S::MAV_SYS_STATUS_SENSOR_GPS
-        | S::MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
-        | S::MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
-        | S::MAV_SYS_STATUS_SENSOR_YAW_POSITION
-        | S::MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
-        | S::MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
-        | S::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-        | S::MAV_SYS_STATUS_AHRS
-        | S::MAV_SYS_STATUS_SENSOR_BATTERY
-        | S::MAV_SYS_STATUS_PREARM_CHECK;
-    // The lidar is the "laser position" sensor, the depth camera the proximity sensor.
-    let present =
-        always | S::MAV_SYS_STATUS_SENSOR_LASER_POSITION | S::MAV_SYS_STATUS_SENSOR_PROXIMITY;
-    // ArduPilot reports the geofence healthy (not breached) even when there is no fence; MAVProxy
-    // says "fence breach" otherwise.
-    let mut health = always | S::MAV_SYS_STATUS_GEOFENCE;
-    if s.lidar_min_m.is_some() {
-        health |= S::MAV_SYS_STATUS_SENSOR_LASER_POSITION;
-    }
-    if s.depth_healthy {
-        health |= S::MAV_SYS_STATUS_SENSOR_PROXIMITY;
-    }
-    if !s.prearm_ok {
-        health.remove(S::MAV_SYS_STATUS_PREARM_CHECK);
-    }
-    MavMessage::SYS_STATUS(SYS_STATUS_DATA {
-        onboard_control_sensors_present: present,
-        onboard_control_sensors_enabled: present,
-        onboard_control_sensors_health: health,
-        load: 0,
-        voltage_battery: 12_600,
-        current_battery: if s.armed { 1000 } else { 0 },
-        drop_rate_comm: 0,
-        errors_comm: 0,
-        errors_count1: 0,
-        errors_count2: 0,
-        errors_count3: 0,
-        errors_count4: 0,
-        battery_remaining: 100,
-        onboard_control_sensors_present_extended: MavSysStatusSensorExtended::empty(),
-        onboard_control_sensors_enabled_extended: MavSysStatusSensorExtended::empty(),
-        onboard_control_sensors_health_extended: MavSysStatusSensorExtended::empty(),
     })
 }
 
@@ -344,6 +312,18 @@ pub fn home_position(s: &Snapshot) -> MavMessage {
         approach_x: 0.0,
         approach_y: 0.0,
         approach_z: 0.0,
+        time_usec: (s.time_s * 1e6) as u64,
+    })
+}
+
+/// GPS_GLOBAL_ORIGIN: the EKF origin, which is home (the spawn, on the floor), as ArduPilot
+/// answers a request for it.
+pub fn gps_global_origin(s: &Snapshot) -> MavMessage {
+    let (latitude, longitude) = s.geo.origin_e7();
+    MavMessage::GPS_GLOBAL_ORIGIN(GPS_GLOBAL_ORIGIN_DATA {
+        latitude,
+        longitude,
+        altitude: (s.geo.alt_amsl_m * 1000.0).round() as i32,
         time_usec: (s.time_s * 1e6) as u64,
     })
 }
@@ -394,7 +374,8 @@ mod tests {
     use super::*;
     use nalgebra::UnitQuaternion;
 
-    fn snapshot() -> Snapshot {
+    /// A vehicle in GUIDED flight, 1.5 m above home, motors at hover.
+    pub(super) fn snapshot() -> Snapshot {
         Snapshot {
             time_s: 12.5,
             boot_unix_us: 1_700_000_000_000_000,
@@ -410,6 +391,8 @@ mod tests {
             landed: false,
             landed_state: LandedState::InAir,
             throttle_pct: 50,
+            motor_share: [0.45; 4],
+            guided: None,
             lidar_min_m: Some(1.25),
             lidar_range_m: [0.05, 12.0],
             depth_healthy: true,

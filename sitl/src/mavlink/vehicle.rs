@@ -129,6 +129,8 @@ impl Vehicle {
             landed: ap.landed(),
             landed_state: ap.landed_state(),
             throttle_pct: ((thrust / full).clamp(0.0, 1.0) * 100.0).round() as u16,
+            motor_share: st.motor_thrust.map(|t| t / frame.max_thrust_per_motor_n),
+            guided: ap.guided_now(),
             lidar_min_m: (!params.lidar_failed()).then_some(self.lidar_min_m),
             lidar_range_m: [lidar.min_range_m, lidar.max_range_m],
             depth_healthy: !params.depth_failed(),

@@ -80,6 +80,16 @@ impl Guided {
         self.takeoff = None;
     }
 
+    /// What GUIDED flies now: the takeoff climb's target, else the last target, else `hold` (the
+    /// position held without a target). POSITION_TARGET_LOCAL_NED reports it.
+    pub fn target(&self, hold: [f32; 3]) -> GuidedTarget {
+        match (self.takeoff, self.command) {
+            (Some(position), _) => GuidedTarget::Position { position, yaw: YawTarget::Hold },
+            (None, Some(cmd)) => cmd.target,
+            (None, None) => GuidedTarget::Position { position: hold, yaw: YawTarget::Hold },
+        }
+    }
+
     /// Flies `target` from now. A level velocity target after another keeps that one's height.
     pub fn set_target(&mut self, target: GuidedTarget, view: &VehicleView) {
         let keep_height = match (self.command, target) {

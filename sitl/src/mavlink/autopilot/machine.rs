@@ -92,6 +92,11 @@ impl Autopilot {
         self.core.events.drain(..)
     }
 
+    /// What GUIDED flies now (world ENU; see [`Guided::target`]), `None` outside GUIDED.
+    pub fn guided_now(&self) -> Option<GuidedTarget> {
+        (self.mode == Mode::Guided).then(|| self.guided.target(self.core.hold))
+    }
+
     /// The landed state (EXTENDED_SYS_STATE).
     pub fn landed_state(&self) -> LandedState {
         let descending = matches!(self.mode, Mode::Land)

@@ -79,9 +79,12 @@ fn texts(ap: &mut Autopilot) -> Vec<String> {
 fn airborne() -> (Autopilot, PointMass) {
     let mut ap = Autopilot::new(HOME);
     let mut pm = PointMass::new();
+    assert_eq!(ap.guided_now(), None, "not in GUIDED");
     ap.set_mode(Mode::Guided, &pm.view, &[]).unwrap();
     ap.arm(&pm.view, false, &Settings::default()).unwrap();
     ap.takeoff(1.5, &pm.view).unwrap();
+    let climb = GuidedTarget::Position { position: [HOME[0], HOME[1], 1.6], yaw: YawTarget::Hold };
+    assert_eq!(ap.guided_now(), Some(climb), "the takeoff's target");
     run(&mut ap, &mut pm, 3.0, &[]);
     assert!((pm.view.position[2] - 1.6).abs() < 0.1, "{:?}", pm.view.position);
     assert!(!pm.view.landed && ap.armed());
@@ -119,11 +122,17 @@ fn guided_velocity_then_timeout_holds() {
     let (mut ap, mut pm) = airborne();
     let target = GuidedTarget::Velocity { velocity: [0.5, 0.0, 0.0], yaw: YawTarget::Rate(0.2) };
     assert!(ap.guided_target(Ok(target), &pm.view));
+    assert_eq!(ap.guided_now(), Some(target));
     run(&mut ap, &mut pm, 2.0, &[]);
     assert!(pm.view.velocity[0] > 0.4 && pm.view.yaw > 0.3);
     let z = pm.view.position[2];
     run(&mut ap, &mut pm, 1.5, &[]); // past GUID_TIMEOUT (3 s)
     let stopped_at = pm.view.position;
+    // What GUIDED reports flying now is the position it holds.
+    let Some(GuidedTarget::Position { position, yaw: YawTarget::Hold }) = ap.guided_now() else {
+        panic!("{:?}", ap.guided_now())
+    };
+    assert!((position[0] - stopped_at[0]).abs() < 0.05 && (position[2] - z).abs() < 0.05);
     run(&mut ap, &mut pm, 2.0, &[]);
     assert!((pm.view.position[0] - stopped_at[0]).abs() < 0.05, "holds after the timeout");
     assert!((pm.view.position[2] - z).abs() < 0.05, "zero climb holds the altitude");

@@ -8,8 +8,8 @@
 
 use mavlink::MessageData;
 use mavlink::dialects::ardupilotmega::{
-    AUTOPILOT_VERSION_DATA, HOME_POSITION_DATA, MESSAGE_INTERVAL_DATA, MavCmd, MavMessage,
-    MavResult, REQUEST_DATA_STREAM_DATA, TIMESYNC_DATA,
+    AUTOPILOT_VERSION_DATA, GPS_GLOBAL_ORIGIN_DATA, HOME_POSITION_DATA, MESSAGE_INTERVAL_DATA,
+    MavCmd, MavMessage, MavResult, REQUEST_DATA_STREAM_DATA, TIMESYNC_DATA,
 };
 
 use super::Context;
@@ -55,9 +55,13 @@ pub fn requested_id(command: MavCmd, cmd: &CommandRequest) -> u32 {
     }
 }
 
-/// Whether message `id` can be sent on request: any streamed message, and AUTOPILOT_VERSION.
+/// Messages sent only on request, never streamed.
+const REQUEST_ONLY: [u32; 2] = [AUTOPILOT_VERSION_DATA::ID, GPS_GLOBAL_ORIGIN_DATA::ID];
+
+/// Whether message `id` can be sent on request: any streamed message, AUTOPILOT_VERSION and
+/// GPS_GLOBAL_ORIGIN.
 pub fn can_send(id: u32) -> MavResult {
-    if Streams::streamable(id) || id == AUTOPILOT_VERSION_DATA::ID {
+    if Streams::streamable(id) || REQUEST_ONLY.contains(&id) {
         MavResult::MAV_RESULT_ACCEPTED
     } else {
         MavResult::MAV_RESULT_FAILED
@@ -113,6 +117,7 @@ mod tests {
         assert_eq!(can_send(AUTOPILOT_VERSION_DATA::ID), MavResult::MAV_RESULT_ACCEPTED);
         assert_eq!(can_send(HOME_POSITION_DATA::ID), MavResult::MAV_RESULT_ACCEPTED);
         assert_eq!(can_send(ATTITUDE_DATA::ID), MavResult::MAV_RESULT_ACCEPTED);
+        assert_eq!(can_send(GPS_GLOBAL_ORIGIN_DATA::ID), MavResult::MAV_RESULT_ACCEPTED);
         assert_eq!(can_send(TIMESYNC_DATA::ID), MavResult::MAV_RESULT_FAILED);
     }
 
