@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
-# One network distilled from three seeds of the shipped recipe, from step 0 in one command
-# (docs/training.md, "Seeds, ensembles and one network"; a candidate, not the shipped model):
-#   1. the D3QN recipe train/configs/d3qn-oracle-mixed.toml with seeds 1, 2 and 3, two runs at a
+# The shipped model, models/d3qn.onnx, from step 0 in one command (models/README.md;
+# docs/training.md, "Distilling into the chosen network"): one network distilled from two seeds
+# of one D3QN recipe:
+#   1. the D3QN recipe train/configs/d3qn-oracle-mixed.toml with seeds 1 and 2, two runs at a
 #      time (each ≈ 22-26 min on one core of this 2-core machine);
 #   2. the teacher: one ONNX ensemble of every run's last four snapshots (90k-120k), Q averaged;
-#   3. one network distilled from it (`train distill`, DAgger rounds), started from the weight
-#      mean of seed 1's four snapshots;
+#   3. one network distilled from it (`train distill`, 5 DAgger rounds), started from the first
+#      seed's `checkpoint_best` (the network that run chose for itself);
 #   4. that network exported to OUT (default runs/distilled/d3qn.onnx).
-# Results under runs/distilled/ (about 75 min here). Runs are deterministic from their seeds on
-# one binary. `scripts/measure.sh OUT` then gives every figure of the model card.
+# Results under runs/distilled/ (about 50 min here; 75 with SEEDS="1 2 3"). Runs are
+# deterministic from their seeds on one binary. `scripts/measure.sh OUT` then gives every figure
+# of the model card.
 #
 #   scripts/train-distilled.sh [OUT.onnx]
 set -euo pipefail
@@ -22,7 +24,8 @@ T="$out_dir/bin/train"
 cp "$CARGO_TARGET_DIR/release/train" "$T"
 OUT="${1:-$out_dir/d3qn.onnx}"
 CONFIG=train/configs/d3qn-oracle-mixed.toml
-SEEDS=(1 2 3)
+# SEEDS="1 2 3" scripts/train-distilled.sh distils three seeds instead.
+read -r -a SEEDS <<< "${SEEDS:-1 2}"
 TAIL=(90000 100000 110000 120000)
 
 train_seed() {
@@ -59,8 +62,7 @@ done
 "$T" export "${members[@]}" -o "$out_dir/teacher.onnx"
 
 first=$(ls -d "$out_dir"/distilled_s"${SEEDS[0]}"__* | tail -n 1)
-init=$(printf "$first/snapshots/step-%s," "${TAIL[@]}")
-"$T" distill --teacher "$out_dir/teacher.onnx" --init "${init%,}" --config "$CONFIG" \
-  -o "$out_dir/student" | tee "$out_dir/distill.log"
+"$T" distill --teacher "$out_dir/teacher.onnx" --init "$first/checkpoint_best" --config "$CONFIG" \
+  --rounds 5 -o "$out_dir/student" | tee "$out_dir/distill.log"
 "$T" export "$out_dir/student" -o "$OUT"
 echo "wrote $OUT"
