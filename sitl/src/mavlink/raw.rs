@@ -67,6 +67,8 @@ pub struct CommandRequest {
     pub target_system: u8,
     /// Addressed component (0 = broadcast).
     pub target_component: u8,
+    /// COMMAND_INT's `MAV_FRAME` number; `None` for a COMMAND_LONG.
+    pub frame: Option<u8>,
 }
 
 impl CommandRequest {
@@ -82,6 +84,7 @@ impl CommandRequest {
                 command: u16_at(p, 28),
                 target_system: p[30],
                 target_component: p[31],
+                frame: None,
             }),
             COMMAND_INT_DATA::ID => Some(Self {
                 params: [f32_at(p, 0), f32_at(p, 4), f32_at(p, 8), f32_at(p, 12)],
@@ -91,6 +94,7 @@ impl CommandRequest {
                 command: u16_at(p, 28),
                 target_system: p[30],
                 target_component: p[31],
+                frame: Some(p[32]),
             }),
             _ => None,
         }
@@ -261,6 +265,7 @@ mod tests {
         assert_eq!(c.params, [1.0, 21196.0, 3.0, 4.0]);
         assert_eq!((c.param(5), c.param(6), c.param(7)), (5.0, 6.0, 7.5));
         assert_eq!((c.target_system, c.target_component), (1, 1));
+        assert_eq!(c.frame, None);
     }
 
     #[test]
@@ -286,6 +291,7 @@ mod tests {
         assert_eq!(c.command, 192);
         assert_eq!((c.x, c.y, c.z), (-353_632_610.0, 1_491_652_300.0, 12.0));
         assert_eq!(c.target_component, 0);
+        assert_eq!(c.frame, Some(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT as u8));
     }
 
     #[test]

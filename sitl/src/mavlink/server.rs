@@ -152,6 +152,7 @@ impl Server {
             params,
             depth,
             logs,
+            ignored_input: Default::default(),
         };
         Ok(Self { runtime, events, _hub: hub, local_addrs, state })
     }
@@ -224,6 +225,8 @@ struct VehicleLoop {
     depth: DepthOut,
     logs: Logs,
     pacer: Pacer,
+    /// When each link was last told its RC input is ignored.
+    ignored_input: gcs::manual::IgnoredInput,
 }
 
 impl VehicleLoop {
@@ -347,6 +350,7 @@ impl VehicleLoop {
                     streams: self.links.streams_mut(id),
                     out: &mut self.outbox,
                     wall_s: self.pacer.wall_s(),
+                    ignored_input: &mut self.ignored_input,
                 };
                 let followup = gcs::handle_frame(&mut cx, from, &frame, msg);
                 self.follow(from, followup);

@@ -11,6 +11,7 @@ use super::options::RunConfig;
 use super::params::Params;
 use super::telemetry::{self, MissionStatus, Snapshot};
 use crate::sim::{Collision, SimConfig, Simulator};
+use crate::vehicle::HorizontalSetpoint;
 use crate::world::World;
 
 /// Simulated seconds per vehicle-loop step (100 Hz, ArduCopter's fast loop is 400 Hz but the
@@ -33,6 +34,9 @@ pub struct Vehicle {
     seed: u64,
     /// Unix time at (re)boot, µs: simulated time counts from here.
     boot_unix_us: u64,
+    /// WPNAV_SPEED, m/s: the controller's horizontal speed limit unless DO_CHANGE_SPEED set
+    /// another for position moves.
+    wp_speed_mps: f32,
     /// The last lidar scan's nearest return, m.
     lidar_min_m: f32,
     next_lidar_s: f64,
@@ -69,6 +73,7 @@ impl Vehicle {
             boot_unix_us: unix_now_us(),
             lidar_min_m: sim.lidar_min_m(),
             next_lidar_s: 0.0,
+            wp_speed_mps: sim.vehicle().gains().max_speed_mps,
             sim,
         }
     }
@@ -147,6 +152,12 @@ impl Vehicle {
         if self.autopilot.armed() != self.sim.vehicle().armed() {
             self.sim.vehicle_mut().set_armed(self.autopilot.armed());
         }
+        // DO_CHANGE_SPEED: position moves fly at its speed, everything else at WPNAV_SPEED.
+        let speed = match (setpoint.horizontal, self.autopilot.position_speed_mps()) {
+            (HorizontalSetpoint::Position { .. }, Some(mps)) => mps,
+            _ => self.wp_speed_mps,
+        };
+        self.sim.vehicle_mut().gains_mut().max_speed_mps = speed;
         self.sim.set_setpoint(setpoint);
         let collision = self.sim.step(STEP_S as f32);
         if let Some(c) = &collision {
@@ -163,6 +174,7 @@ impl Vehicle {
     /// The parameters' controller limits and sensor noise, into the simulator.
     pub fn apply(&mut self, params: &Params) {
         params.apply_gains(self.sim.vehicle_mut().gains_mut());
+        self.wp_speed_mps = self.sim.vehicle().gains().max_speed_mps;
         params.apply_noise(self.sim.noise_mut());
     }
 

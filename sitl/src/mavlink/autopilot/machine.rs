@@ -25,6 +25,9 @@ pub struct Autopilot {
     mission: Executor,
     /// When the vehicle last came to rest on the floor armed (or was armed there), s.
     landed_since: Option<f64>,
+    /// DO_CHANGE_SPEED's horizontal speed for this mode's position moves, m/s (`None`:
+    /// WPNAV_SPEED); forgotten at the next mode change, as Copter's modes start from WPNAV_SPEED.
+    position_speed: Option<f32>,
 }
 
 impl Autopilot {
@@ -42,6 +45,7 @@ impl Autopilot {
             rtl_pending: false,
             mission: Executor::default(),
             landed_since: None,
+            position_speed: None,
         }
     }
 
@@ -212,6 +216,9 @@ impl Autopilot {
         if previous != Mode::Guided || mode != Mode::Guided {
             self.guided.clear();
         }
+        if previous != mode {
+            self.position_speed = None;
+        }
         match mode {
             Mode::Rtl => self.rtl_pending = true,
             Mode::Auto => self.mission.start(mission, self.armed, self.core.landed, &mut self.core),
@@ -307,6 +314,31 @@ impl Autopilot {
         }
         self.guided.face(heading, view, self.core.hold);
         Ok(())
+    }
+
+    /// DO_CHANGE_SPEED: GUIDED's, AUTO's and RTL's position moves fly at up to `mps` (m/s, in
+    /// place of WPNAV_SPEED) until the mode changes. Other modes refuse it, as Copter's do
+    /// (`set_speed_xy`).
+    pub fn set_position_speed(&mut self, mps: f32) -> Result<(), String> {
+        if !(mps.is_finite() && mps > 0.0) {
+            return Err(format!("speed {mps} m/s is not a positive number"));
+        }
+        if !Self::takes_speed(self.mode) {
+            return Err("Change speed: only in GUIDED, AUTO or RTL".into());
+        }
+        self.position_speed = Some(mps);
+        Ok(())
+    }
+
+    /// The horizontal speed limit of position moves now, m/s, when DO_CHANGE_SPEED set one
+    /// (`None`: WPNAV_SPEED).
+    pub fn position_speed_mps(&self) -> Option<f32> {
+        self.position_speed.filter(|_| Self::takes_speed(self.mode))
+    }
+
+    /// The modes whose position moves DO_CHANGE_SPEED sets.
+    fn takes_speed(mode: Mode) -> bool {
+        matches!(mode, Mode::Guided | Mode::Auto | Mode::Rtl)
     }
 
     /// One autopilot step: what the vehicle should do now (disarming when it is done).

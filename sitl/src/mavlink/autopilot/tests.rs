@@ -311,3 +311,36 @@ fn condition_yaw_turns_and_holds_position() {
     ap.set_mode(Mode::Loiter, &pm.view, &[]).unwrap();
     assert!(ap.condition_yaw(1.0, &pm.view).is_err());
 }
+
+#[test]
+fn change_speed_lasts_for_guided_and_auto_until_the_mode_changes() {
+    let (mut ap, pm) = airborne();
+    assert!(ap.set_position_speed(f32::NAN).is_err());
+    assert!(ap.set_position_speed(0.0).is_err());
+    assert_eq!(ap.position_speed_mps(), None, "refusals change nothing");
+    ap.set_position_speed(0.7).unwrap();
+    // Targets come and go; the speed stays for GUIDED.
+    let target = GuidedTarget::Position { position: [0.0, 0.0, 1.6], yaw: YawTarget::Hold };
+    assert!(ap.guided_target(Ok(target), &pm.view));
+    assert_eq!(ap.position_speed_mps(), Some(0.7));
+    ap.set_mode(Mode::Guided, &pm.view, &[]).unwrap();
+    assert_eq!(ap.position_speed_mps(), Some(0.7), "GUIDED again is no mode change");
+    ap.set_mode(Mode::Brake, &pm.view, &[]).unwrap();
+    assert_eq!(ap.position_speed_mps(), None);
+    assert!(ap.set_position_speed(1.0).is_err(), "BRAKE has no position moves to speed");
+    // AUTO takes it too.
+    let mission = [
+        home(),
+        cmd(NavItem::Waypoint {
+            at: Location { offset: Some([1.0, 0.0]), up_m: 1.5 },
+            hold_s: 0.0,
+        }),
+    ];
+    ap.set_mode(Mode::Auto, &pm.view, &mission).unwrap();
+    ap.set_position_speed(3.0).unwrap();
+    assert_eq!(ap.position_speed_mps(), Some(3.0));
+    ap.set_mode(Mode::Rtl, &pm.view, &mission).unwrap();
+    assert_eq!(ap.position_speed_mps(), None, "RTL starts at WPNAV_SPEED");
+    ap.set_position_speed(1.0).unwrap();
+    assert_eq!(ap.position_speed_mps(), Some(1.0), "and takes one, as Copter's RTL does");
+}

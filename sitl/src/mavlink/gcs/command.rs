@@ -7,13 +7,12 @@
 // deprecated in MAVLink; ArduCopter still answers them and ground stations still send them.
 #![allow(deprecated)]
 
-use depthnav_contract::frames::{enu_yaw_to_ned, ned_yaw_to_enu};
 use mavlink::dialects::ardupilotmega::{
     MavCmd, MavModeFlag, MavResult, MavSeverity, SET_MODE_DATA,
 };
 use num_traits::FromPrimitive;
 
-use super::{Context, Followup, requests, status_text};
+use super::{Context, Followup, nav_command, requests, status_text};
 use crate::mavlink::autopilot::Mode;
 use crate::mavlink::copter;
 use crate::mavlink::outbox::{Destination, Origin, Outbox, Payload};
@@ -68,7 +67,9 @@ fn run(cx: &mut Context, command: MavCmd, cmd: &CommandRequest) -> MavResult {
     match command {
         MAV_CMD_COMPONENT_ARM_DISARM => arm_disarm(cx, cmd),
         MAV_CMD_NAV_TAKEOFF => accepted(cx.autopilot.takeoff(cmd.param(7), &cx.view)),
-        MAV_CMD_CONDITION_YAW => condition_yaw(cx, cmd),
+        MAV_CMD_CONDITION_YAW => nav_command::condition_yaw(cx, cmd),
+        MAV_CMD_DO_CHANGE_SPEED => nav_command::change_speed(cx, cmd),
+        MAV_CMD_DO_REPOSITION => nav_command::reposition(cx, cmd),
         MAV_CMD_NAV_LAND => fly_mode(cx, Mode::Land),
         MAV_CMD_NAV_RETURN_TO_LAUNCH => fly_mode(cx, Mode::Rtl),
         MAV_CMD_DO_SET_MODE => {
@@ -125,22 +126,6 @@ fn arm_disarm(cx: &mut Context, cmd: &CommandRequest) -> MavResult {
     } else {
         MavResult::MAV_RESULT_DENIED
     }
-}
-
-/// CONDITION_YAW: param1 angle (deg), param3 direction (−1 CCW, 1 CW, 0 shortest), param4 1 =
-/// relative to the heading.
-fn condition_yaw(cx: &mut Context, cmd: &CommandRequest) -> MavResult {
-    let (angle, direction, relative) = (cmd.param(1), cmd.param(3), cmd.param(4) != 0.0);
-    if !(0.0..=360.0).contains(&angle) {
-        return MavResult::MAV_RESULT_FAILED;
-    }
-    let heading_ned = if relative {
-        let sign = if direction < 0.0 { -1.0 } else { 1.0 };
-        enu_yaw_to_ned(cx.view.yaw) + sign * angle.to_radians()
-    } else {
-        angle.to_radians()
-    };
-    accepted(cx.autopilot.condition_yaw(ned_yaw_to_enu(heading_ned), &cx.view))
 }
 
 /// NAV_LAND, NAV_RETURN_TO_LAUNCH: the mode that flies it.

@@ -6,7 +6,9 @@
 //! # Layout
 //! - this file: [`Context`], [`Followup`], [`handle_frame`] (the dispatch, ArduPilot's
 //!   `handle_message`) and [`report`] (the autopilot's events as STATUSTEXT, MISSION_CURRENT …).
-//! - [`command`]: COMMAND_LONG/COMMAND_INT, one function per `MAV_CMD`, and SET_MODE.
+//! - [`command`]: COMMAND_LONG/COMMAND_INT, one function per `MAV_CMD`, and SET_MODE;
+//!   [`nav_command`]: those that change how it flies now (DO_CHANGE_SPEED, CONDITION_YAW,
+//!   DO_REPOSITION).
 //! - [`param`]: PARAM_REQUEST_LIST, PARAM_REQUEST_READ, PARAM_SET.
 //! - [`mission`]: the MISSION_* protocol, into the mission store.
 //! - [`guided`]: SET_POSITION_TARGET_LOCAL_NED/GLOBAL_INT and guided mission items;
@@ -14,6 +16,7 @@
 //! - [`requests`]: what is asked of telemetry (REQUEST_DATA_STREAM, message intervals,
 //!   REQUEST_MESSAGE) and TIMESYNC.
 //! - [`ftp`]: MAVFTP, refused.
+//! - [`manual`]: RC_CHANNELS_OVERRIDE and MANUAL_CONTROL, ignored with a (rate-limited) warning.
 
 // SET_MODE, MISSION_REQUEST, MISSION_SET_CURRENT and REQUEST_DATA_STREAM are deprecated in
 // MAVLink, but ArduCopter honours them and ground stations still send them.
@@ -22,7 +25,9 @@
 pub mod command;
 pub mod ftp;
 pub mod guided;
+pub mod manual;
 pub mod mission;
+pub mod nav_command;
 pub mod param;
 pub mod position_target;
 pub mod requests;
@@ -60,8 +65,10 @@ pub struct Context<'a> {
     pub streams: Option<&'a mut Streams>,
     /// Where replies go.
     pub out: &'a mut Outbox,
-    /// Wall-clock seconds since start (mission upload timeouts).
+    /// Wall-clock seconds since start (mission upload timeouts, warnings' rate limit).
     pub wall_s: f64,
+    /// When each link was last told its RC input is ignored.
+    pub ignored_input: &'a mut manual::IgnoredInput,
 }
 
 impl Context<'_> {
@@ -149,6 +156,8 @@ fn handle_message(cx: &mut Context, from: Origin, msg: MavMessage) -> Followup {
         MavMessage::REQUEST_DATA_STREAM(m) => requests::request_data_stream(cx, &m),
         MavMessage::TIMESYNC(m) => requests::timesync(cx, from, &m),
         MavMessage::FILE_TRANSFER_PROTOCOL(m) => ftp::handle(cx, from, &m),
+        MavMessage::RC_CHANNELS_OVERRIDE(m) => manual::rc_override(cx, from, &m),
+        MavMessage::MANUAL_CONTROL(m) => manual::manual_control(cx, from, &m),
         _ => {}
     }
     Followup::None
@@ -190,7 +199,7 @@ pub fn report(autopilot: &mut Autopilot, mission_count: usize, out: &mut Outbox)
 /// A vehicle on the floor with its handlers' state, for the handlers' unit tests.
 #[cfg(test)]
 pub(crate) mod harness {
-    use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
+    use mavlink::dialects::ardupilotmega::{MavCmd, MavFrame, MavResult};
 
     use super::*;
     use crate::mavlink::autopilot::{Mode, Settings};
@@ -211,6 +220,7 @@ pub(crate) mod harness {
         pub streams: Streams,
         pub out: Outbox,
         pub wall_s: f64,
+        pub ignored_input: manual::IgnoredInput,
     }
 
     impl Harness {
@@ -230,6 +240,7 @@ pub(crate) mod harness {
                 streams: Streams::default(),
                 out: Outbox::default(),
                 wall_s: 0.0,
+                ignored_input: manual::IgnoredInput::default(),
             }
         }
 
@@ -258,6 +269,7 @@ pub(crate) mod harness {
                 streams: Some(&mut self.streams),
                 out: &mut self.out,
                 wall_s: self.wall_s,
+                ignored_input: &mut self.ignored_input,
             }
         }
 
@@ -276,6 +288,30 @@ pub(crate) mod harness {
                 z: p[6],
                 target_system: 1,
                 target_component: 1,
+                frame: None,
+            };
+            command::handle(&mut self.cx(), GCS, &cmd)
+        }
+
+        /// Sends a COMMAND_INT in `frame` with param1..param4 `p`, x and y (×1e7 degrees or
+        /// ×1e4 m) and z.
+        pub fn command_int(
+            &mut self,
+            command: MavCmd,
+            frame: MavFrame,
+            p: [f32; 4],
+            xy: [i32; 2],
+            z: f32,
+        ) -> Followup {
+            let cmd = CommandRequest {
+                command: command as u16,
+                params: p,
+                x: xy[0] as f64,
+                y: xy[1] as f64,
+                z,
+                target_system: 1,
+                target_component: 1,
+                frame: Some(frame as u8),
             };
             command::handle(&mut self.cx(), GCS, &cmd)
         }
