@@ -8,7 +8,7 @@
 #   3. one network distilled from it (`train distill`, 5 DAgger rounds), started from the first
 #      seed's `checkpoint_best` (the network that run chose for itself);
 #   4. that network exported to OUT (default runs/distilled/d3qn.onnx).
-# Results under runs/distilled/ (about 50 min here; 75 with SEEDS="1 2 3"). Runs are
+# Results under runs/distilled/ (41 min here; about 75 with SEEDS="1 2 3"). Runs are
 # deterministic from their seeds on one binary. `scripts/measure.sh OUT` then gives every figure
 # of the model card.
 #
