@@ -12,6 +12,7 @@ use mavlink::dialects::ardupilotmega::{
 use super::Context;
 use super::position_target::{LocalTarget, Pose, interpret};
 use crate::mavlink::autopilot::{GuidedTarget, YawTarget};
+use crate::mavlink::geo::GeoOrigin;
 use crate::mavlink::mav_frame;
 use crate::mavlink::outbox::{Destination, Origin};
 use crate::mavlink::raw::MissionItem;
@@ -47,8 +48,6 @@ pub fn local_ned(cx: &mut Context, m: &SET_POSITION_TARGET_LOCAL_NED_DATA) {
 /// to z); any global frame becomes LOCAL_NED, others stay as they are (and are refused).
 pub fn global_int(cx: &mut Context, m: &SET_POSITION_TARGET_GLOBAL_INT_DATA) {
     let frame = m.coordinate_frame as u8;
-    let [east, north] = cx.geo.to_local(m.lat_int, m.lon_int);
-    let up = if mav_frame::is_amsl(frame) { m.alt - cx.geo.alt_amsl_m as f32 } else { m.alt };
     let target = LocalTarget {
         frame: if mav_frame::is_global(frame) {
             MavFrame::MAV_FRAME_LOCAL_NED as u8
@@ -56,13 +55,27 @@ pub fn global_int(cx: &mut Context, m: &SET_POSITION_TARGET_GLOBAL_INT_DATA) {
             frame
         },
         type_mask: m.type_mask.bits(),
-        position: [north, east, -up],
+        position: global_to_local_ned(&cx.geo, frame, m.lat_int, m.lon_int, m.alt),
         velocity: [m.vx, m.vy, m.vz],
         acceleration: [m.afx, m.afy, m.afz],
         yaw: m.yaw,
         yaw_rate: m.yaw_rate,
     };
     fly(cx, &target);
+}
+
+/// A global position (latitude/longitude ×1e7, altitude by `frame`: above home, or AMSL) as
+/// the local NED position relative to home that [`LocalTarget`] takes.
+pub fn global_to_local_ned(
+    geo: &GeoOrigin,
+    frame: u8,
+    lat_e7: i32,
+    lon_e7: i32,
+    alt: f32,
+) -> [f32; 3] {
+    let [east, north] = geo.to_local(lat_e7, lon_e7);
+    let up = if mav_frame::is_amsl(frame) { alt - geo.alt_amsl_m as f32 } else { alt };
+    [north, east, -up]
 }
 
 /// A GUIDED mission item: fly to its position (global frames) at its altitude, or (`current` 3,

@@ -9,6 +9,7 @@ use mavlink::dialects::ardupilotmega::{
 };
 use num_traits::FromPrimitive;
 
+use super::guided::global_to_local_ned;
 use super::position_target::{LocalTarget, Pose, interpret, mask};
 use super::{Context, status_text};
 use crate::mavlink::autopilot::Mode;
@@ -102,12 +103,10 @@ pub fn reposition(cx: &mut Context, cmd: &CommandRequest) -> MavResult {
     if let Some(text) = text {
         return refuse(cx, MavResult::MAV_RESULT_DENIED, &text);
     }
-    let [east, north] = cx.geo.to_local(lat as i32, lon as i32);
-    let up = if mav_frame::is_amsl(frame) { cmd.z - cx.geo.alt_amsl_m as f32 } else { cmd.z };
     let target = LocalTarget {
         frame: MavFrame::MAV_FRAME_LOCAL_NED as u8,
         type_mask: mask::VELOCITY | mask::ACCELERATION | mask::YAW | mask::YAW_RATE,
-        position: [north, east, -up],
+        position: global_to_local_ned(&cx.geo, frame, lat as i32, lon as i32, cmd.z),
         velocity: [0.0; 3],
         acceleration: [0.0; 3],
         yaw: 0.0,
