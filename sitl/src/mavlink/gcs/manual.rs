@@ -6,10 +6,10 @@ use std::collections::HashMap;
 
 use mavlink::MessageData;
 use mavlink::dialects::ardupilotmega::{
-    MANUAL_CONTROL_DATA, MavMessage, MavSeverity, RC_CHANNELS_OVERRIDE_DATA, STATUSTEXT_DATA,
+    MANUAL_CONTROL_DATA, MavSeverity, RC_CHANNELS_OVERRIDE_DATA,
 };
 
-use super::Context;
+use super::{Context, status_text_to};
 use crate::mavlink::outbox::{Destination, LinkId, Origin, addressed_to_us};
 
 /// Wall-clock seconds between two warnings on one link for one message.
@@ -38,16 +38,7 @@ fn warn(cx: &mut Context, from: Origin, message: u32, text: &str) {
     if !cx.ignored_input.due(from.link, message, cx.wall_s) {
         return;
     }
-    println!("sitl: {text}");
-    cx.out.message(
-        Destination::Link(from.link),
-        MavMessage::STATUSTEXT(STATUSTEXT_DATA {
-            severity: MavSeverity::MAV_SEVERITY_WARNING,
-            text: text.into(),
-            id: 0,
-            chunk_seq: 0,
-        }),
-    );
+    status_text_to(cx.out, Destination::Link(from.link), MavSeverity::MAV_SEVERITY_WARNING, text);
 }
 
 /// RC_CHANNELS_OVERRIDE: ignored, with a warning.

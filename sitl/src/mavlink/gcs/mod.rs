@@ -165,9 +165,14 @@ fn handle_message(cx: &mut Context, from: Origin, msg: MavMessage) -> Followup {
 
 /// Queues a STATUSTEXT for every link (and prints it, as SITL's console does).
 pub fn status_text(out: &mut Outbox, severity: MavSeverity, text: &str) {
+    status_text_to(out, Destination::All, severity, text);
+}
+
+/// Queues a STATUSTEXT for `to` (and prints it).
+pub fn status_text_to(out: &mut Outbox, to: Destination, severity: MavSeverity, text: &str) {
     println!("sitl: {text}");
     out.message(
-        Destination::All,
+        to,
         MavMessage::STATUSTEXT(STATUSTEXT_DATA {
             severity,
             text: text.into(),
