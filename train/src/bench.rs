@@ -36,9 +36,7 @@ pub fn run(
     // Env steps, random actions, one world and `num_envs` worlds stepped in turn.
     let mut results = Vec::new();
     for worlds in [1, config.num_envs] {
-        let mut envs: Vec<NavEnv> = (0..worlds)
-            .map(|i| NavEnv::new(world.clone(), config.task, spec, i as u64))
-            .collect::<Result<_, _>>()?;
+        let mut envs = NavEnv::worlds(&world, config.task, worlds, 0)?;
         let mut obs = vec![0.0; spec.observation_len()];
         for env in &mut envs {
             env.reset(&mut rng, &mut obs);

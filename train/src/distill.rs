@@ -284,16 +284,7 @@ pub fn run(
         None => QNet::new(&shape, learner.ad_device()),
     };
     let world = open_world(&config.train_map)?;
-    let mut envs = (0..config.num_envs)
-        .map(|i| {
-            NavEnv::new(
-                world.clone(),
-                config.task,
-                ObservationSpec::DEFAULT,
-                settings.seed + i as u64,
-            )
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut envs = NavEnv::worlds(&world, config.task, config.num_envs, settings.seed)?;
     println!(
         "distilling {} into one network ({}) in {}'s worlds: {} rounds of {} states",
         teacher.display(),

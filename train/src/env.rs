@@ -155,6 +155,21 @@ pub struct NavEnv {
 }
 
 impl NavEnv {
+    /// `n` environments on `world` with `task`, seeded `first_seed`, `first_seed + 1`, …: the
+    /// side-by-side worlds of a training run, a distillation or the benchmark.
+    pub fn worlds(
+        world: &Arc<World>,
+        task: TaskConfig,
+        n: usize,
+        first_seed: u64,
+    ) -> Result<Vec<Self>, EnvError> {
+        (0..n)
+            .map(|i| {
+                Self::new(world.clone(), task, ObservationSpec::DEFAULT, first_seed + i as u64)
+            })
+            .collect()
+    }
+
     /// An environment on `world` with the default simulator and the shared observation pipeline.
     pub fn new(
         world: Arc<World>,

@@ -100,9 +100,7 @@ pub fn run(
 fn make_envs(config: &Config) -> Result<(Vec<NavEnv>, Vec<NavEnv>), AnyError> {
     let spec = ObservationSpec::DEFAULT;
     let world = open_world(&config.train_map)?;
-    let envs = (0..config.num_envs)
-        .map(|i| NavEnv::new(world.clone(), config.task, spec, config.seed + i as u64))
-        .collect::<Result<Vec<_>, _>>()?;
+    let envs = NavEnv::worlds(&world, config.task, config.num_envs, config.seed)?;
     // The periodic evaluation (and so `checkpoint_best`) flies the clean camera and the nominal
     // timing that maps a–c and the validation suite are reported with.
     let eval_task = TaskConfig {
