@@ -196,11 +196,14 @@ def run_scenario(fault: Fault, out: Path, binaries, start_gate: threading.Semaph
 
             def cut_over():
                 now = time.monotonic()
-                if len(p.track) != rx["n"]:
+                # The first thing heard after the cut may be the PARAM_VALUE that ends it, before
+                # any position: that too ends the silence.
+                ended = p.params.get("SIM_LINK_CUT") == 0
+                if len(p.track) != rx["n"] or ended:
                     rx["gap"] = max(rx["gap"], now - rx["last"])
                     rx["n"], rx["last"] = len(p.track), now
                 heard_again = now - cut_start > CUT_WALL_S + 1.0 and now - rx["last"] < 0.2
-                return p.params.get("SIM_LINK_CUT") == 0 or heard_again
+                return ended or heard_again
 
             p.run_for(1e9, wall_limit=CUT_WALL_S + 15, until=cut_over)
             res.gcs_gap_wall_s = round(rx["gap"], 2)
