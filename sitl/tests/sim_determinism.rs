@@ -92,3 +92,34 @@ fn reset_makes_an_episode_repeatable() {
     sim.reset_hovering([0.0, 0.0], 1.5, -1.0, 4);
     assert_eq!(first, fly(&mut sim, 2));
 }
+
+#[test]
+fn clean_twins_change_nothing_and_show_the_frame_without_noise() {
+    let mut plain = Simulator::new(world(), noisy(), 1);
+    let mut kept = Simulator::new(world(), noisy(), 1);
+    kept.keep_clean_frames(true);
+    let quiet = SimConfig {
+        noise: NoiseConfig { depth_latency_frames: 1, ..NoiseConfig::default() },
+        ..SimConfig::default()
+    };
+    let mut clean = Simulator::new(world(), quiet, 1);
+    for sim in [&mut plain, &mut kept, &mut clean] {
+        sim.reset_hovering([0.0, 0.0], 1.5, 0.4, 99);
+    }
+    assert_eq!(fly(&mut plain, 5), fly(&mut kept, 5), "the noisy stream is the same");
+    assert!(plain.clean_depth_frame().is_none(), "no twins unless asked for");
+    fly(&mut clean, 5);
+    // The same poses without noise: the twin is that frame, latency included.
+    let mut noisy_differs = false;
+    for k in 0..10 {
+        for sim in [&mut kept, &mut clean] {
+            sim.set_setpoint(Setpoint::body(0.4, if k < 5 { 0.5 } else { -0.25 }, 1.5));
+            sim.step(0.2);
+        }
+        let seen = kept.depth_frame().data.clone();
+        let twin = kept.clean_depth_frame().expect("kept").data.clone();
+        assert_eq!(twin, clean.depth_frame().data, "frame {k}");
+        noisy_differs |= seen != twin;
+    }
+    assert!(noisy_differs, "the noise did change the frames the vehicle saw");
+}

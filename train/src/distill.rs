@@ -10,6 +10,12 @@
 //! and the mean level; or a plain Huber regression). Before a round's states are trained on, they
 //! measure how often the student already picks the teacher's action there (its agreement on
 //! states it has not seen). Everything is drawn from `seed`.
+//!
+//! With `privileged` the teacher labels the noise-free twin of each state (the frames before
+//! invalid pixels are drawn) while the student learns from the damaged frames it will fly on:
+//! distillation with privileged information (Lopez-Paz et al. 2016; Chen et al. 2019, "Learning
+//! by Cheating"): the teacher's choice comes from the whole room, and the student learns to make it
+//! with part of the room hidden.
 
 use burn::module::Module;
 use burn::tensor::Device;
@@ -59,6 +65,12 @@ pub struct DistillConfig {
     /// Seed of the worlds, the exploration and the minibatch order.
     #[arg(long = "distill-seed", default_value_t = 1)]
     pub seed: u64,
+    /// Privileged distillation: the teacher labels each state from the noise-free twin of what
+    /// the student sees ([`Env::clean_observation`]), so the student learns to act on frames
+    /// with invalid pixels as the teacher acts on the clean frame.
+    #[arg(long, default_value_t = false)]
+    #[serde(default)]
+    pub privileged: bool,
 }
 
 /// Observations and the teacher's Q-values for them, row by row.
@@ -99,8 +111,10 @@ pub struct Round {
     pub agreement_after: f32,
 }
 
-/// Flies `envs` for `states` steps in all, the teacher labelling every state; `student` flies when
-/// given, else the teacher. Returns the episodes finished and how many of them were successes.
+/// Flies `envs` for `states` steps in all, the teacher labelling every state (from its clean
+/// twin when `privileged` and the environment keeps one); `student` flies when given, on what
+/// the camera delivered, else the teacher, on what it labels. Returns the episodes finished and how many of
+/// them were successes.
 #[allow(clippy::too_many_arguments)]
 pub fn collect<E: Env>(
     envs: &mut [E],
@@ -108,12 +122,14 @@ pub fn collect<E: Env>(
     student: Option<(&QNet, &NetShape)>,
     states: usize,
     epsilon: f32,
+    privileged: bool,
     max_steps: usize,
     rng: &mut ChaCha8Rng,
     data: &mut Dataset,
 ) -> Result<(usize, usize), ModelError> {
     let len = envs[0].observation_len();
     let mut obs = vec![0.0; envs.len() * len];
+    let mut twin = vec![0.0; len];
     for (env, o) in envs.iter_mut().zip(obs.chunks_mut(len)) {
         env.reset(rng, o);
     }
@@ -122,7 +138,9 @@ pub fn collect<E: Env>(
     while taken < states {
         let own = student.map(|(net, shape)| greedy(net, shape, &obs, envs.len(), &device));
         for (i, (env, o)) in envs.iter_mut().zip(obs.chunks_mut(len)).enumerate() {
-            let q = teacher.q_values(o)?;
+            let label =
+                if privileged && env.clean_observation(&mut twin) { &twin[..] } else { &o[..] };
+            let q = teacher.q_values(label)?;
             data.obs.extend_from_slice(o);
             data.q.extend_from_slice(&q);
             let greedy_action = own.as_ref().map_or_else(|| argmax(&q).unwrap_or(0), |a| a[i]);
@@ -227,6 +245,7 @@ pub fn distill<E: Env>(
             pilot.as_ref().map(|net| (net, shape)),
             config.states_per_round,
             config.epsilon,
+            config.privileged,
             max_steps,
             &mut rng,
             &mut data,
@@ -285,9 +304,13 @@ pub fn run(
     };
     let world = open_world(&config.train_map)?;
     let mut envs = NavEnv::worlds(&world, config.task, config.num_envs, settings.seed)?;
+    for env in &mut envs {
+        env.keep_clean_observations(settings.privileged);
+    }
     println!(
-        "distilling {} into one network ({}) in {}'s worlds: {} rounds of {} states",
+        "distilling {}{} into one network ({}) in {}'s worlds: {} rounds of {} states",
         teacher.display(),
+        if settings.privileged { " (labelling the clean frames)" } else { "" },
         if init.is_empty() {
             "fresh".to_string()
         } else {

@@ -65,6 +65,11 @@ pub trait Env {
     fn step(&mut self, action: usize, obs: &mut [f32]) -> StepOutcome;
     /// Figures of the episode so far.
     fn stats(&self) -> &EpisodeStats;
+    /// Writes the last observation as it would be without sensor noise into `obs`; false (and
+    /// `obs` untouched) where the environment keeps no such twin.
+    fn clean_observation(&self, _obs: &mut [f32]) -> bool {
+        false
+    }
     /// The privileged teacher's scores for the vehicle as it is now ([`crate::oracle`]); `None`
     /// where the environment has no map to plan on (a fake in tests).
     fn oracle_scores(&mut self, _oracle: &Oracle) -> Option<[f32; NUM_ACTIONS]> {
@@ -143,6 +148,8 @@ pub struct NavEnv {
     rooms_made: u64,
     task: TaskConfig,
     stack: FrameStack,
+    /// The noise-free twin of `stack`, while kept ([`NavEnv::keep_clean_observations`]).
+    clean_stack: Option<FrameStack>,
     stats: EpisodeStats,
     altitude_m: f32,
     last_xy: [f32; 2],
@@ -197,6 +204,7 @@ impl NavEnv {
             world,
             task,
             stack: FrameStack::new(spec),
+            clean_stack: None,
             stats: EpisodeStats::default(),
             altitude_m,
             last_xy: [0.0; 2],
@@ -204,6 +212,14 @@ impl NavEnv {
             clearance: None,
             timing_rng: ChaCha8Rng::seed_from_u64(seed),
         })
+    }
+
+    /// Keep a noise-free twin of every observation ([`Env::clean_observation`]): what a
+    /// privileged teacher labels while the student reads the damaged frames. The episodes and
+    /// their random draws stay as they were.
+    pub fn keep_clean_observations(&mut self, on: bool) {
+        self.sim.keep_clean_frames(on);
+        self.clean_stack = on.then(|| FrameStack::new(*self.stack.spec()));
     }
 
     /// Keep the horizontal path of each episode (see [`NavEnv::trajectory`]).
@@ -239,6 +255,9 @@ impl NavEnv {
             t.push(position_xy);
         }
         self.stack.clear();
+        if let Some(clean) = &mut self.clean_stack {
+            clean.clear();
+        }
         self.observe(obs);
     }
 
@@ -246,6 +265,7 @@ impl NavEnv {
     fn fly_in(&mut self, world: Arc<World>) {
         self.altitude_m = world.map().spawn.altitude;
         self.sim = Simulator::new(world.clone(), self.sim.config().clone(), 0);
+        self.sim.keep_clean_frames(self.clean_stack.is_some());
         self.world = world;
     }
 
@@ -272,6 +292,10 @@ impl NavEnv {
         let frame = self.sim.depth_frame();
         // The camera size was checked against the spec in `new`.
         self.stack.push_image(frame).expect("camera frame fits the observation spec");
+        if let Some(clean) = &mut self.clean_stack {
+            let twin = self.sim.clean_depth_frame().expect("kept with the stack");
+            clean.push_image(twin).expect("camera frame fits the observation spec");
+        }
     }
 
     /// A free point at least `spawn_clearance_m` from every obstacle and wall, or the map's spawn
@@ -390,6 +414,10 @@ impl Env for NavEnv {
         &self.stats
     }
 
+    fn clean_observation(&self, obs: &mut [f32]) -> bool {
+        self.clean_stack.as_ref().map(|clean| clean.write_observation(obs)).is_some()
+    }
+
     /// The privileged teacher's scores for the vehicle as it is now ([`crate::oracle`]); the
     /// world's clearance field is built on the first call in each world.
     fn oracle_scores(&mut self, oracle: &Oracle) -> Option<[f32; NUM_ACTIONS]> {
@@ -471,6 +499,63 @@ mod tests {
         assert_ne!(xy, nominal_xy, "late setpoints change the path");
         // Both at once: the three parts of each step still add up to 0.2 s (checked in `fly`).
         fly(Timing { frame_age_max_s: 0.067, control_delay_max_s: 0.03 });
+    }
+
+    #[test]
+    fn the_clean_twin_is_the_observation_without_invalid_pixels() {
+        use rand::SeedableRng;
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/train.toml");
+        let world = Arc::new(load_world(Path::new(path)).expect("train map"));
+        let spec = ObservationSpec::DEFAULT;
+        let damaged = TaskConfig {
+            invalid_pixel_max: 0.2,
+            invalid_blob_prob: 0.8,
+            invalid_band_prob: 0.5,
+            room_prob: 0.5,
+            ..TaskConfig::default()
+        };
+        let clean_task = TaskConfig {
+            invalid_pixel_max: 0.0,
+            invalid_blob_prob: 0.0,
+            invalid_band_prob: 0.0,
+            invalid_blank_prob: 0.0,
+            ..damaged
+        };
+        let fly = |task: TaskConfig, keep: bool| {
+            let mut env = NavEnv::new(world.clone(), task, spec, 1).expect("env");
+            env.keep_clean_observations(keep);
+            let mut rng = ChaCha8Rng::seed_from_u64(5);
+            let (mut obs, mut twin) =
+                (vec![0.0; spec.observation_len()], vec![-1.0; spec.observation_len()]);
+            let mut seen = Vec::new();
+            for episode in 0..3 {
+                env.reset(&mut rng, &mut obs);
+                for k in 0..30 {
+                    let kept = env.clean_observation(&mut twin);
+                    assert_eq!(kept, keep);
+                    seen.push((obs.clone(), twin.clone()));
+                    if env.step((k + episode) % NUM_ACTIONS, &mut obs).terminated {
+                        break;
+                    }
+                }
+            }
+            seen
+        };
+        let plain = fly(damaged, false);
+        let kept = fly(damaged, true);
+        let clean = fly(clean_task, false);
+        assert_eq!(plain.len(), kept.len());
+        let mut differs = 0;
+        for ((p, _), ((k, twin), (c, _))) in plain.iter().zip(kept.iter().zip(&clean)) {
+            assert_eq!(p, k, "keeping twins changes nothing the policy sees");
+            assert_eq!(twin, c, "the twin is the observation of a clean camera");
+            differs += (k != twin) as usize;
+        }
+        assert!(
+            differs > plain.len() / 4,
+            "invalid pixels were drawn: {differs} of {}",
+            plain.len()
+        );
     }
 
     #[test]

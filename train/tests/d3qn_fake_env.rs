@@ -277,6 +277,7 @@ fn distillation_teaches_the_teachers_q_values() {
         temperature: 0.0,
         learning_rate: 1e-3,
         seed: 5,
+        privileged: false,
     };
     let mut seen = Vec::new();
     let (student, rounds) =
@@ -297,5 +298,79 @@ fn distillation_teaches_the_teachers_q_values() {
         let worst = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
         assert!(worst < 0.05, "picture {level}: student {got:?}, teacher {want:?}");
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// [`TwoPictures`] behind a covered lens: every observation is one grey level, and only the clean
+/// twin shows the picture.
+struct Covered(TwoPictures, Vec<f32>);
+
+impl Env for Covered {
+    fn observation_len(&self) -> usize {
+        self.0.observation_len()
+    }
+
+    fn reset(&mut self, rng: &mut ChaCha8Rng, obs: &mut [f32]) {
+        self.0.reset(rng, &mut self.1);
+        obs.fill(0.5);
+    }
+
+    fn step(&mut self, action: usize, obs: &mut [f32]) -> StepOutcome {
+        let outcome = self.0.step(action, &mut self.1);
+        obs.fill(0.5);
+        outcome
+    }
+
+    fn stats(&self) -> &EpisodeStats {
+        self.0.stats()
+    }
+
+    fn clean_observation(&self, obs: &mut [f32]) -> bool {
+        obs.copy_from_slice(&self.1);
+        true
+    }
+}
+
+#[test]
+fn a_privileged_teacher_labels_the_clean_twin_and_the_student_keeps_what_it_saw() {
+    use train::distill::{Dataset, collect};
+    let _flex = flex_rng();
+    let shape = small_config(0).net_shape();
+    let device = Device::flex();
+    device.seed(6);
+    let teacher_net = train::net::QNet::new(&shape, &device);
+    let dir = std::env::temp_dir().join(format!("train-privileged-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("teacher.onnx");
+    train::onnx::export(&[teacher_net.weights(&shape)], &path).unwrap();
+    let mut teacher = depthnav_policy::QNetwork::load(&path, &ObservationSpec::DEFAULT).unwrap();
+    let len = ObservationSpec::DEFAULT.observation_len();
+    let q_of = |teacher: &mut depthnav_policy::QNetwork, level: f32| {
+        teacher.q_values(&vec![level; len]).unwrap()
+    };
+    let (dark, bright, grey) =
+        (q_of(&mut teacher, 0.2), q_of(&mut teacher, 0.9), q_of(&mut teacher, 0.5));
+    let run = |teacher: &mut depthnav_policy::QNetwork, privileged: bool| {
+        let mut envs: Vec<Covered> =
+            (0..2).map(|i| Covered(TwoPictures::new(i), vec![0.0; len])).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut data = Dataset::default();
+        collect(&mut envs, teacher, None, 64, 0.1, privileged, 8, &mut rng, &mut data).unwrap();
+        data
+    };
+    let data = run(&mut teacher, true);
+    assert_eq!(data.len(), 64);
+    assert!(data.obs.iter().all(|&x| x == 0.5), "the student learns from what the camera gave");
+    let rows: Vec<&[f32]> = data.q.chunks(depthnav_contract::NUM_ACTIONS).collect();
+    assert!(
+        rows.iter().all(|q| *q == &dark[..] || *q == &bright[..]),
+        "labels from the clean twin"
+    );
+    assert!(rows.contains(&&dark[..]) && rows.contains(&&bright[..]), "both pictures labelled");
+    let plain = run(&mut teacher, false);
+    assert!(
+        plain.q.chunks(depthnav_contract::NUM_ACTIONS).all(|q| q == &grey[..]),
+        "without: labels of the grey frame"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -82,6 +82,11 @@ pub struct Simulator {
     delivered_time_s: f64,
     /// The slot of `depth_frames` written by the last render.
     depth_slot: usize,
+    /// The slot the last [`Simulator::depth_frame`] returned.
+    delivered_slot: usize,
+    /// Copies of `depth_frames` before the noise model, slot for slot, while kept
+    /// ([`Simulator::keep_clean_frames`]); empty otherwise.
+    clean_frames: Vec<DepthImage>,
     depth_rendered: usize,
     lidar_ranges: Vec<f32>,
 }
@@ -105,6 +110,8 @@ impl Simulator {
             steps: 0,
             collision: None,
             depth_slot: 0,
+            delivered_slot: 0,
+            clean_frames: Vec::new(),
             depth_rendered: 0,
             world,
             config,
@@ -120,6 +127,7 @@ impl Simulator {
         self.collision = None;
         self.depth_rendered = 0;
         self.depth_slot = 0;
+        self.delivered_slot = 0;
     }
 
     /// Puts the vehicle disarmed on the floor at `position_xy` (m) facing `yaw_rad`; time restarts at 0.
@@ -240,6 +248,11 @@ impl Simulator {
             let at = if self.depth_rendered == 0 { 0 } else { self.depth_slot + 1 };
             self.depth_frames.splice(at..at, std::iter::repeat_n(blank, latency + 1 - old_len));
             self.depth_times_s.splice(at..at, std::iter::repeat_n(0.0, latency + 1 - old_len));
+            if !self.clean_frames.is_empty() {
+                let blank = self.camera.blank_image();
+                let new = std::iter::repeat_n(blank, latency + 1 - old_len);
+                self.clean_frames.splice(at..at, new);
+            }
             self.depth_rendered = self.depth_rendered.min(old_len);
         }
         let slots = self.depth_frames.len();
@@ -247,6 +260,9 @@ impl Simulator {
         self.depth_times_s[self.depth_slot] = self.time_s();
         let frame = &mut self.depth_frames[self.depth_slot];
         self.camera.render_level(&self.world, [p.x, p.y, p.z], yaw, frame);
+        if let Some(clean) = self.clean_frames.get_mut(self.depth_slot) {
+            clean.clone_from(frame);
+        }
         let cam = self.camera.config();
         if self.config.noise.depth_noisy() {
             self.config.noise.apply_depth(
@@ -260,8 +276,22 @@ impl Simulator {
         self.depth_rendered += 1;
         let back = latency.min(self.depth_rendered - 1);
         let delivered = (self.depth_slot + slots - back) % slots;
+        self.delivered_slot = delivered;
         self.delivered_time_s = self.depth_times_s[delivered];
         &self.depth_frames[delivered]
+    }
+
+    /// Keep a copy of every depth frame as rendered, before the noise model (invalid pixels,
+    /// dropout, range noise): a privileged view for a teacher that labels what the camera would
+    /// have seen. Neither the frames nor the random draws of the noise change.
+    pub fn keep_clean_frames(&mut self, on: bool) {
+        self.clean_frames = if on { self.depth_frames.clone() } else { Vec::new() };
+    }
+
+    /// The noise-free twin of the frame the last [`Simulator::depth_frame`] returned, while
+    /// [`Simulator::keep_clean_frames`] is on.
+    pub fn clean_depth_frame(&self) -> Option<&DepthImage> {
+        self.clean_frames.get(self.delivered_slot)
     }
 
     /// Simulated time at which the frame the last [`Simulator::depth_frame`] returned was taken, s:
