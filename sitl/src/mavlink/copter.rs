@@ -56,6 +56,7 @@ pub fn severity(severity: Severity) -> MavSeverity {
     match severity {
         Severity::Critical => MavSeverity::MAV_SEVERITY_CRITICAL,
         Severity::Warning => MavSeverity::MAV_SEVERITY_WARNING,
+        Severity::Notice => MavSeverity::MAV_SEVERITY_NOTICE,
         Severity::Info => MavSeverity::MAV_SEVERITY_INFO,
     }
 }

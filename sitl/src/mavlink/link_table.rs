@@ -1,7 +1,9 @@
 //! The server's side of the links: each open link's outgoing queue, sequence numbers and stream
 //! rates, and the routes learned across them ([`Router`]). Frames are encoded here, one sequence
-//! per link; the caller's `lose` says whether the fault injector loses one
-//! (SIM_LINK_LOSS/SIM_LINK_CUT, by the link's `--mavlink` endpoint).
+//! per link, from the vehicle's system id (SYSID_THISMAV, [`LinkTable::set_system_id`]); the
+//! caller's `lose` says whether the fault injector loses one (SIM_LINK_LOSS/SIM_LINK_CUT, by the
+//! link's `--mavlink` endpoint). The `SRn_*` rates set so far apply to the links of endpoint n,
+//! open or opened later ([`LinkTable::set_stream_rate`]).
 
 use std::collections::BTreeMap;
 
@@ -9,11 +11,11 @@ use mavlink::dialects::ardupilotmega::{HEARTBEAT_DATA, MavMessage};
 use mavlink::{Message, MessageData};
 use tokio::sync::mpsc;
 
-use super::framing::RawFrame;
-use super::outbox::{LinkId, Origin, Payload, VEHICLE};
+use super::framing::{RawFrame, Sender};
+use super::outbox::{LinkId, Origin, Payload, vehicle};
 use super::raw;
 use super::routing::Router;
-use super::streams::Streams;
+use super::streams::{StreamGroup, Streams};
 
 /// One link's state.
 struct Link {
@@ -32,22 +34,29 @@ struct Link {
 }
 
 impl Link {
-    fn encode(&mut self, payload: &Payload, lose: impl FnOnce(usize) -> bool) -> Option<usize> {
-        encode(&mut self.pending, &mut self.sequence, self.endpoint, payload, lose)
+    fn encode(
+        &mut self,
+        sender: Sender,
+        payload: &Payload,
+        lose: impl FnOnce(usize) -> bool,
+    ) -> Option<usize> {
+        encode(&mut self.pending, &mut self.sequence, self.endpoint, sender, payload, lose)
     }
 }
 
-/// Appends `payload` to a link's `pending` bytes with its next `sequence` number; returns where
-/// it starts, or `None` (the frame removed, its sequence number skipped) when `lose` loses it.
+/// Appends `payload` from `sender` to a link's `pending` bytes with its next `sequence` number;
+/// returns where it starts, or `None` (the frame removed, its sequence number skipped) when
+/// `lose` loses it.
 fn encode(
     pending: &mut Vec<u8>,
     sequence: &mut u8,
     endpoint: usize,
+    sender: Sender,
     payload: &Payload,
     lose: impl FnOnce(usize) -> bool,
 ) -> Option<usize> {
     let start = pending.len();
-    payload.encode(pending, *sequence);
+    payload.encode(pending, sender, *sequence);
     *sequence = sequence.wrapping_add(1);
     if lose(endpoint) {
         pending.truncate(start);
@@ -63,14 +72,21 @@ pub struct LinkTable {
     router: Router,
     /// Scratch: the links a routed frame goes to.
     forward_to: Vec<LinkId>,
+    /// Who the frames are from.
+    sender: Sender,
+    /// The `SRn_*` rates set since boot: (endpoint, group) → Hz.
+    stream_rates: BTreeMap<(usize, StreamGroup), f32>,
 }
 
 impl Default for LinkTable {
     fn default() -> Self {
+        let sender = vehicle(1);
         Self {
             links: BTreeMap::new(),
-            router: Router::new(VEHICLE.system_id, VEHICLE.component_id),
+            router: Router::new(sender.system_id, sender.component_id),
             forward_to: Vec::new(),
+            sender,
+            stream_rates: BTreeMap::new(),
         }
     }
 }
@@ -79,8 +95,39 @@ impl LinkTable {
     /// A link opened: frames for it go to `tx`.
     pub fn open(&mut self, id: LinkId, tx: mpsc::Sender<Vec<u8>>, name: String, endpoint: usize) {
         println!("sitl: link {id} open: {name}");
-        let (streams, pending) = (Streams::default(), Vec::with_capacity(1024));
+        let streams = self.streams_for(endpoint, 0.0);
+        let pending = Vec::with_capacity(1024);
         self.links.insert(id, Link { tx, sequence: 0, streams, pending, name, endpoint });
+    }
+
+    /// The streams a link of `endpoint` starts with: the defaults, then its `SRn_*` set so far.
+    fn streams_for(&self, endpoint: usize, now_s: f64) -> Streams {
+        let mut streams = Streams::default();
+        for ((_, group), hz) in self.stream_rates.iter().filter(|((e, _), _)| *e == endpoint) {
+            streams.set_group(*group, *hz, now_s);
+        }
+        streams
+    }
+
+    /// Frames are sent from system `system_id` from now on (SYSID_THISMAV), and the routes
+    /// treat it as this vehicle.
+    pub fn set_system_id(&mut self, system_id: u8) {
+        self.sender = vehicle(system_id);
+        self.router.set_own(self.sender.system_id, self.sender.component_id);
+    }
+
+    /// Who the frames are from.
+    pub fn sender(&self) -> Sender {
+        self.sender
+    }
+
+    /// `SRn_<group>` = `hz` for `endpoint`: every link of it streams the group at that rate, now
+    /// and when it opens later.
+    pub fn set_stream_rate(&mut self, endpoint: usize, group: StreamGroup, hz: f32, now_s: f64) {
+        self.stream_rates.insert((endpoint, group), hz);
+        for link in self.links.values_mut().filter(|l| l.endpoint == endpoint) {
+            link.streams.set_group(group, hz, now_s);
+        }
     }
 
     /// A link closed: it and its routes are forgotten.
@@ -101,10 +148,14 @@ impl LinkTable {
         self.links.get_mut(&id).map(|l| &mut l.streams)
     }
 
-    /// Every link back to the default rates (a reboot).
+    /// Every link back to the default rates and its endpoint's `SRn_*` (a reboot).
     pub fn reset_streams(&mut self) {
-        for link in self.links.values_mut() {
-            link.streams = Streams::default();
+        let fresh: Vec<(LinkId, Streams)> =
+            self.links.iter().map(|(id, l)| (*id, self.streams_for(l.endpoint, 0.0))).collect();
+        for (id, streams) in fresh {
+            if let Some(link) = self.links.get_mut(&id) {
+                link.streams = streams;
+            }
         }
     }
 
@@ -116,14 +167,14 @@ impl LinkTable {
         lose: impl FnOnce(usize) -> bool,
     ) -> Option<&[u8]> {
         let link = self.links.get_mut(&id)?;
-        let start = link.encode(payload, lose)?;
+        let start = link.encode(self.sender, payload, lose)?;
         Some(&link.pending[start..])
     }
 
     /// Frames `payload` for every link, in id order.
     pub fn broadcast(&mut self, payload: &Payload, mut lose: impl FnMut(usize) -> bool) {
         for link in self.links.values_mut() {
-            link.encode(payload, &mut lose);
+            link.encode(self.sender, payload, &mut lose);
         }
     }
 
@@ -135,11 +186,13 @@ impl LinkTable {
         mut build: impl FnMut(u32) -> Option<MavMessage>,
         mut lose: impl FnMut(usize) -> bool,
     ) {
+        let sender = self.sender;
         for link in self.links.values_mut() {
             let Link { streams, pending, sequence, endpoint, .. } = link;
             streams.due(now_s, |id| {
                 if let Some(msg) = build(id) {
-                    encode(pending, sequence, *endpoint, &Payload::Message(msg), &mut lose);
+                    let payload = Payload::Message(msg);
+                    encode(pending, sequence, *endpoint, sender, &payload, &mut lose);
                 }
             });
         }
@@ -200,7 +253,8 @@ fn frame_target(frame: &RawFrame, msg: Option<&MavMessage>) -> Option<(u8, u8)> 
 #[cfg(test)]
 mod tests {
     use mavlink::dialects::ardupilotmega::{
-        HEARTBEAT_DATA, MavAutopilot, MavModeFlag, MavState, MavType, STATUSTEXT_DATA,
+        ATTITUDE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, MavAutopilot, MavModeFlag,
+        MavState, MavType, STATUSTEXT_DATA,
     };
 
     use super::*;
@@ -273,5 +327,31 @@ mod tests {
         assert_eq!(to_companion.len(), 1, "the ground station's heartbeat");
         t.close(1);
         assert_eq!(t.endpoint(1), None);
+    }
+
+    #[test]
+    fn the_system_id_and_stream_rates_apply_from_the_set_on() {
+        let (mut t, mut rxs) = table();
+        t.set_system_id(7);
+        t.broadcast(&Payload::Message(heartbeat()), |_| false);
+        t.set_stream_rate(1, StreamGroup::Position, 10.0, 0.0);
+        t.flush();
+        let f = frames(&rxs[0].try_recv().unwrap());
+        assert_eq!((f[0].system_id, f[0].component_id), (7, 1));
+        let interval =
+            |t: &mut LinkTable, id| t.streams_mut(id).unwrap().interval_us(ATTITUDE_DATA::ID);
+        let position = |t: &mut LinkTable, id| {
+            t.streams_mut(id).unwrap().interval_us(LOCAL_POSITION_NED_DATA::ID)
+        };
+        assert_eq!(position(&mut t, 1), 250_000, "endpoint 0 keeps the default");
+        assert_eq!(position(&mut t, 2), 100_000, "endpoint 1 has SR1_POSITION");
+        assert_eq!(interval(&mut t, 2), 250_000, "another group");
+        let (tx, _rx) = mpsc::channel(8);
+        t.open(3, tx, "later".into(), 1);
+        assert_eq!(position(&mut t, 3), 100_000, "a link opened later");
+        t.streams_mut(2).unwrap().set_interval(LOCAL_POSITION_NED_DATA::ID, -1.0, 1.0);
+        t.reset_streams();
+        assert_eq!(position(&mut t, 2), 100_000, "a reboot keeps SRn");
+        drop(rxs);
     }
 }

@@ -8,7 +8,8 @@ use std::time::{Duration, Instant};
 
 use mavlink::dialects::ardupilotmega::MavMessage;
 
-use super::outbox::Payload;
+use super::framing::Sender;
+use super::outbox::{Payload, vehicle};
 use super::streams::Streams;
 use super::tlog::Tlog;
 use crate::render::{TrajectoryPoint, TrajectoryWriter};
@@ -24,6 +25,8 @@ pub struct Logs {
     /// The streams the tlog records: the defaults, whatever the links asked for.
     tlog_streams: Streams,
     scratch: Vec<u8>,
+    /// Who the tlog's own frames are from (SYSID_THISMAV).
+    sender: Sender,
     trajectory: Option<TrajectoryWriter>,
     /// The CSV's trial number: 0, one more at each reboot.
     trial: u32,
@@ -51,6 +54,7 @@ impl Logs {
             tlog_sequence: 0,
             tlog_streams: Streams::default(),
             scratch: Vec::with_capacity(512),
+            sender: vehicle(1),
             trajectory,
             trial: 0,
             next_trajectory_s: 0.0,
@@ -65,9 +69,15 @@ impl Logs {
         }
     }
 
+    /// The tlog's own frames are from `sender` from now on (SYSID_THISMAV).
+    pub fn set_sender(&mut self, sender: Sender) {
+        self.sender = sender;
+    }
+
     /// A broadcast, logged once (with the tlog's own sequence numbers).
     pub fn message(&mut self, unix_us: u64, payload: &Payload) {
-        write_once(&mut self.tlog, &mut self.tlog_sequence, &mut self.scratch, unix_us, payload);
+        let Self { tlog, tlog_sequence, scratch, sender, .. } = self;
+        write_once(tlog, tlog_sequence, scratch, *sender, unix_us, payload);
     }
 
     /// The default streams due at `now_s` (simulated), built by `build`, logged once.
@@ -77,10 +87,11 @@ impl Logs {
         unix_us: u64,
         mut build: impl FnMut(u32) -> Option<MavMessage>,
     ) {
-        let Self { tlog, tlog_sequence, tlog_streams, scratch, .. } = self;
+        let Self { tlog, tlog_sequence, tlog_streams, scratch, sender, .. } = self;
         tlog_streams.due(now_s, |id| {
             if let Some(msg) = build(id) {
-                write_once(tlog, tlog_sequence, scratch, unix_us, &Payload::Message(msg));
+                let payload = Payload::Message(msg);
+                write_once(tlog, tlog_sequence, scratch, *sender, unix_us, &payload);
             }
         });
     }
@@ -141,12 +152,13 @@ fn write_once(
     tlog: &mut Option<Tlog>,
     sequence: &mut u8,
     scratch: &mut Vec<u8>,
+    sender: Sender,
     unix_us: u64,
     payload: &Payload,
 ) {
     let Some(t) = tlog else { return };
     scratch.clear();
-    payload.encode(scratch, *sequence);
+    payload.encode(scratch, sender, *sequence);
     *sequence = sequence.wrapping_add(1);
     let _ = t.write(unix_us, scratch);
 }

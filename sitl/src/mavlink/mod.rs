@@ -10,7 +10,8 @@
 //! - The protocol: [`gcs`] dispatches each message to its handler (commands, parameters,
 //!   missions, guided targets, telemetry requests, MAVFTP), replies going to an [`outbox`];
 //!   [`mission`]: the mission store and its protocol, [`mission_command`]: its items decoded
-//!   for the autopilot; [`params`]: the parameter table;
+//!   for the autopilot; [`params`]: the parameter table, [`link_params`]: its per-endpoint
+//!   part (`SRn_*`, `SERIALn_*`);
 //!   [`streams`]: per-link rates; [`telemetry`]: messages built from a snapshot;
 //!   [`routing`]: ArduPilot's routing rules; [`faults`]: `SIM_DEPTH_*`/`SIM_LINK_*` injection.
 //! - The wire: [`links`] (TCP/UDP/serial sockets), [`framing`] (MAVLink 1/2 frames), [`raw`]
@@ -26,6 +27,7 @@ pub mod faults;
 pub mod framing;
 pub mod gcs;
 pub mod geo;
+pub mod link_params;
 pub mod link_table;
 pub mod links;
 pub mod logs;

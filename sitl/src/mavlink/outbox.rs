@@ -2,20 +2,24 @@
 //!
 //! Handlers are plain functions of state and message; they push [`Reply`]s here and the server
 //! frames each one for the links it is addressed to (with that link's sequence numbers), as
-//! [`VEHICLE`].
+//! the vehicle ([`vehicle`]: SYSID_THISMAV, component 1).
 
 use mavlink::dialects::ardupilotmega::{MavMessage, MavResult};
 
 use super::framing::{Sender, encode_message};
 use super::raw::{MissionItem, encode_command_ack};
 
-/// The vehicle: system 1, component 1 (MAV_COMP_ID_AUTOPILOT1).
-pub const VEHICLE: Sender = Sender { system_id: 1, component_id: 1 };
+/// The vehicle's component: MAV_COMP_ID_AUTOPILOT1.
+pub const COMPONENT_ID: u8 = 1;
 
-/// Whether target ids mean this vehicle: our own, or 0 (broadcast).
-pub fn addressed_to_us(system: u8, component: u8) -> bool {
-    (system == 0 || system == VEHICLE.system_id)
-        && (component == 0 || component == VEHICLE.component_id)
+/// The vehicle with system id `system_id` (SYSID_THISMAV; 1 by default), component 1.
+pub fn vehicle(system_id: u8) -> Sender {
+    Sender { system_id, component_id: COMPONENT_ID }
+}
+
+/// Whether target ids mean the vehicle whose system id is `own`: its own, or 0 (broadcast).
+pub fn addressed_to_us(own: u8, system: u8, component: u8) -> bool {
+    (system == 0 || system == own) && (component == 0 || component == COMPONENT_ID)
 }
 
 /// Identifies one link: a TCP client, a UDP peer, a serial port.
@@ -60,14 +64,14 @@ pub enum Payload {
 }
 
 impl Payload {
-    /// Appends this payload as one MAVLink 2 frame from [`VEHICLE`] with `sequence` to `out`.
-    pub fn encode(&self, out: &mut Vec<u8>, sequence: u8) {
+    /// Appends this payload as one MAVLink 2 frame from `sender` with `sequence` to `out`.
+    pub fn encode(&self, out: &mut Vec<u8>, sender: Sender, sequence: u8) {
         match self {
-            Payload::Message(m) => encode_message(out, VEHICLE, sequence, m),
+            Payload::Message(m) => encode_message(out, sender, sequence, m),
             Payload::CommandAck { command, result, target_system, target_component } => {
                 encode_command_ack(
                     out,
-                    VEHICLE,
+                    sender,
                     sequence,
                     *command,
                     *result,
@@ -76,7 +80,7 @@ impl Payload {
                 )
             }
             Payload::MissionItem { item, float, target } => {
-                item.encode(out, VEHICLE, sequence, *float, *target)
+                item.encode(out, sender, sequence, *float, *target)
             }
         }
     }

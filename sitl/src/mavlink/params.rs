@@ -1,6 +1,8 @@
 //! The parameter table: ArduCopter names and units where ArduCopter has the parameter, `SIM_*`
-//! for the simulator's own (as ArduPilot's SITL does). Every parameter here changes behaviour;
-//! there are no placeholders.
+//! for the simulator's own (as ArduPilot's SITL does). Every parameter here changes behaviour or,
+//! for the links' (see [`link_params`](super::link_params)), takes only the values that are true
+//! of this SITL; there are no placeholders. The table is [`DEFS`] followed by
+//! [`link_params::DEFS`](super::link_params::DEFS), in PARAM_VALUE index order.
 //!
 //! Values travel as floats (PARAM_VALUE `param_value`, ArduPilot's "PARAM_FLOAT" encoding: an
 //! INT16 parameter of 3000 is sent as 3000.0). A PARAM_SET is rounded for integer parameters and
@@ -11,7 +13,8 @@ use mavlink::dialects::ardupilotmega::MavParamType;
 use crate::sensors::NoiseConfig;
 use crate::vehicle::ControllerGains;
 
-use super::autopilot::Settings;
+use super::autopilot::{FenceAction, FenceConfig, Settings};
+use super::link_params::{self, LinkParam};
 
 /// How a parameter is stored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -67,6 +70,16 @@ pub enum ParamError {
         /// Value sent.
         value: f32,
     },
+    /// A value this SITL cannot honour.
+    #[error("{name} {value} refused: {reason}")]
+    Refused {
+        /// Parameter name.
+        name: String,
+        /// Value sent.
+        value: f32,
+        /// Why.
+        reason: String,
+    },
 }
 
 macro_rules! params {
@@ -110,6 +123,29 @@ params! {
     SIM_LINK_LOSS = "SIM_LINK_LOSS", Real32, 0.0, 1.0, "share of MAVLink frames lost, both ways, on the SIM_LINK_MASK links";
     SIM_LINK_CUT = "SIM_LINK_CUT", Real32, 0.0, 600.0, "SIM_LINK_MASK links carry nothing for this long from now, wall-clock s; then 0";
     SIM_LINK_MASK = "SIM_LINK_MASK", Int32, 0.0, 65535.0, "links the SIM_LINK_* faults hit: bit i = the i-th --mavlink endpoint";
+    SYSID_THISMAV = "SYSID_THISMAV", Int16, 1.0, 255.0, "this vehicle's MAVLink system id (at once; ArduCopter: after a reboot)";
+    FENCE_ENABLE = "FENCE_ENABLE", Int8, 0.0, 1.0, "1 = the fence is on";
+    FENCE_TYPE = "FENCE_TYPE", Int8, 0.0, 15.0, "fences: 1 max altitude, 2 circle around home, 4 polygon (none can be uploaded); 8 (min altitude) refused";
+    FENCE_ACTION = "FENCE_ACTION", Int8, 0.0, 5.0, "on a breach: 0 report, 1 RTL or land, 2 land, 3 SmartRTL (= RTL here) or land, 4 brake or land, 5 SmartRTL (= land here)";
+    FENCE_ALT_MAX = "FENCE_ALT_MAX", Real32, 0.5, 1000.0, "max altitude fence, m above home";
+    FENCE_RADIUS = "FENCE_RADIUS", Real32, 1.0, 10_000.0, "circle fence radius around home, m";
+    FENCE_MARGIN = "FENCE_MARGIN", Real32, 0.0, 10.0, "distance to keep from the fence, m (pre-arm: not over FENCE_RADIUS)";
+}
+
+/// The definition at `index` of the whole table ([`DEFS`], then the links').
+fn def(index: usize) -> Option<&'static ParamDef> {
+    DEFS.get(index).or_else(|| link_params::DEFS.get(index.checked_sub(DEFS.len())?))
+}
+
+/// Whether `value` can be honoured by the parameter at `index`; `Err` says why not.
+fn check(index: usize, value: f32) -> Result<(), String> {
+    if index == Id::FENCE_TYPE as usize && (value as u32) & 8 != 0 {
+        return Err("the min altitude fence (8, FENCE_ALT_MIN) is not simulated".into());
+    }
+    match index.checked_sub(DEFS.len()) {
+        Some(i) => link_params::check(i, value),
+        None => Ok(()),
+    }
 }
 
 /// Start values that come from the simulator's configuration.
@@ -187,12 +223,20 @@ impl Params {
         put(Id::SIM_LIDAR_FAIL, 0.0);
         // Faults off; the link faults hit the companion's port (the second default endpoint).
         put(Id::SIM_LINK_MASK, 2.0);
+        put(Id::SYSID_THISMAV, 1.0);
+        // ArduCopter's fence defaults: off; max altitude, circle and polygon; RTL or land.
+        put(Id::FENCE_TYPE, 7.0);
+        put(Id::FENCE_ACTION, 1.0);
+        put(Id::FENCE_ALT_MAX, 100.0);
+        put(Id::FENCE_RADIUS, 300.0);
+        put(Id::FENCE_MARGIN, 2.0);
+        values.extend(link_params::start_values());
         Self { values }
     }
 
     /// Number of parameters (PARAM_VALUE `param_count`).
     pub fn count(&self) -> usize {
-        DEFS.len()
+        self.values.len()
     }
 
     /// Value of a parameter.
@@ -202,12 +246,28 @@ impl Params {
 
     /// Index of the parameter called `name`.
     pub fn index_of(&self, name: &str) -> Option<usize> {
-        DEFS.iter().position(|d| d.name == name)
+        (0..self.count()).find(|i| def(*i).is_some_and(|d| d.name == name))
     }
 
     /// Definition and value at `index`.
     pub fn at(&self, index: usize) -> Option<(&'static ParamDef, f32)> {
-        DEFS.get(index).map(|d| (d, self.values[index]))
+        def(index).map(|d| (d, self.values[index]))
+    }
+
+    /// The link parameter at `index` and its value, if it is one.
+    pub fn link_param(&self, index: usize) -> Option<(LinkParam, f32)> {
+        let p = link_params::param(index.checked_sub(DEFS.len())?)?;
+        Some((p, self.values[index]))
+    }
+
+    /// Every `SRn_*` parameter, with its value.
+    pub fn stream_rates(&self) -> impl Iterator<Item = (LinkParam, f32)> + '_ {
+        (DEFS.len()..self.count()).filter_map(|i| self.link_param(i))
+    }
+
+    /// This vehicle's MAVLink system id (SYSID_THISMAV).
+    pub fn system_id(&self) -> u8 {
+        self.get(Id::SYSID_THISMAV) as u8
     }
 
     /// Sets `name` to `value` (rounded for integers, clamped to the range); returns the index and
@@ -217,9 +277,14 @@ impl Params {
         if !value.is_finite() {
             return Err(ParamError::NotFinite { name: name.to_string(), value });
         }
-        let def = &DEFS[index];
+        let def = def(index).expect("index_of found it");
         let v = if def.kind == ParamType::Real32 { value } else { value.round() };
         let v = v.clamp(def.min, def.max);
+        check(index, v).map_err(|reason| ParamError::Refused {
+            name: name.to_string(),
+            value,
+            reason,
+        })?;
         self.values[index] = v;
         Ok((index, v))
     }
@@ -233,6 +298,28 @@ impl Params {
             wp_radius_m: self.get(Id::WPNAV_RADIUS) / 100.0,
             disarm_delay_s: self.get(Id::DISARM_DELAY),
             arming_check: self.get(Id::ARMING_CHECK) != 0.0,
+            fence: self.fence(),
+        }
+    }
+
+    /// The fence's configuration (FENCE_*), SI units.
+    pub fn fence(&self) -> FenceConfig {
+        let types = self.get(Id::FENCE_TYPE) as u32;
+        FenceConfig {
+            enabled: self.get(Id::FENCE_ENABLE) != 0.0,
+            alt_max: types & 1 != 0,
+            circle: types & 2 != 0,
+            action: match self.get(Id::FENCE_ACTION) as u32 {
+                0 => FenceAction::ReportOnly,
+                2 => FenceAction::Land,
+                3 => FenceAction::SmartRtlOrRtl,
+                4 => FenceAction::Brake,
+                5 => FenceAction::SmartRtlOrLand,
+                _ => FenceAction::Rtl,
+            },
+            alt_max_m: self.get(Id::FENCE_ALT_MAX),
+            radius_m: self.get(Id::FENCE_RADIUS),
+            margin_m: self.get(Id::FENCE_MARGIN),
         }
     }
 
@@ -283,6 +370,12 @@ mod tests {
         default_params()
     }
 
+    impl Params {
+        fn get_named(&self, name: &str) -> f32 {
+            self.values[self.index_of(name).unwrap()]
+        }
+    }
+
     #[test]
     fn names_fit_and_are_unique() {
         for (i, d) in DEFS.iter().enumerate() {
@@ -305,6 +398,39 @@ mod tests {
         assert!((g.max_speed_mps - d.max_speed_mps).abs() < 1e-5);
         assert!((g.max_tilt_rad - d.max_tilt_rad).abs() < 1e-3);
         assert!((g.max_yaw_rate_rps - d.max_yaw_rate_rps).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_links_follow_the_core_table() {
+        let mut p = params();
+        assert_eq!(p.count(), DEFS.len() + link_params::DEFS.len());
+        let i = p.index_of("SR2_POSITION").unwrap();
+        assert_eq!(p.at(i).unwrap(), (&link_params::DEFS[i - DEFS.len()], 4.0));
+        assert_eq!(p.set("SR2_POSITION", 9.4).unwrap(), (i, 9.0));
+        assert!(
+            matches!(p.link_param(i), Some((LinkParam::StreamRate { endpoint: 2, .. }, v)) if v == 9.0)
+        );
+        assert_eq!(p.link_param(Id::RTL_ALT as usize), None);
+        assert!(matches!(p.set("SERIAL2_PROTOCOL", 1.0), Err(ParamError::Refused { .. })));
+        assert_eq!(p.get_named("SERIAL2_PROTOCOL"), 2.0, "unchanged");
+        assert_eq!(p.stream_rates().count(), link_params::DEFS.len());
+    }
+
+    #[test]
+    fn sysid_and_fence_decode() {
+        let mut p = params();
+        assert_eq!(p.system_id(), 1);
+        p.set("SYSID_THISMAV", 300.0).unwrap();
+        assert_eq!(p.system_id(), 255);
+        let f = p.settings().fence;
+        assert!(!f.enabled && f.alt_max && f.circle && f.action == FenceAction::Rtl);
+        assert_eq!((f.alt_max_m, f.radius_m, f.margin_m), (100.0, 300.0, 2.0));
+        p.set("FENCE_TYPE", 2.0).unwrap();
+        p.set("FENCE_ACTION", 2.0).unwrap();
+        let f = p.fence();
+        assert!(f.circle && !f.alt_max && f.action == FenceAction::Land);
+        assert!(matches!(p.set("FENCE_TYPE", 15.0), Err(ParamError::Refused { .. })));
+        assert_eq!(p.get(Id::FENCE_TYPE), 2.0);
     }
 
     #[test]

@@ -37,6 +37,12 @@ impl Router {
         Self { own: (system, component), routes: Vec::new() }
     }
 
+    /// The vehicle's ids changed (SYSID_THISMAV); routes learned for the new ones are dropped.
+    pub fn set_own(&mut self, system: u8, component: u8) {
+        self.own = (system, component);
+        self.routes.retain(|r| (r.system, r.component) != (system, component));
+    }
+
     /// Records that `system`/`component` is reachable over `link`.
     pub fn learn(&mut self, link: LinkId, system: u8, component: u8) {
         if (system, component) == self.own || system == 0 {

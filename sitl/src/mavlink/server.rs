@@ -23,6 +23,7 @@ use mavlink::dialects::ardupilotmega::MavSeverity;
 use super::depth_out::DepthOut;
 use super::faults::Faults;
 use super::gcs::{self, Context, Followup};
+use super::link_params::LinkParam;
 use super::link_table::LinkTable;
 use super::links::{self, LinkEvent, LinkHub};
 use super::logs::Logs;
@@ -374,7 +375,9 @@ impl VehicleLoop {
                 self.vehicle.apply(&self.params);
                 // A new speedup takes effect from now on.
                 self.pacer.reanchor(self.vehicle.time_s());
+                // The PARAM_VALUE goes out from the system id it was asked of.
                 self.flush_outbox();
+                self.apply_link_param(index);
                 self.faults.param_set(&self.params, index, self.pacer.wall_s());
             }
             Followup::Reboot => {
@@ -382,6 +385,18 @@ impl VehicleLoop {
                 self.links.flush();
                 self.reboot();
             }
+        }
+    }
+
+    /// SYSID_THISMAV and `SRn_*` take effect on the links at once.
+    fn apply_link_param(&mut self, index: usize) {
+        if index == Id::SYSID_THISMAV as usize {
+            self.links.set_system_id(self.params.system_id());
+            self.logs.set_sender(self.links.sender());
+        }
+        if let Some((LinkParam::StreamRate { endpoint, group }, hz)) = self.params.link_param(index)
+        {
+            self.links.set_stream_rate(endpoint, group, hz, self.vehicle.time_s());
         }
     }
 

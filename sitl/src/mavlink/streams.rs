@@ -4,7 +4,9 @@
 //! are 0; MAVProxy then asks for every group at 4 Hz), every link gets [`DEFAULT_RATES`] from the
 //! start, so a bare pymavlink script (or MAVSDK, DroneKit) sees positions, GPS, battery, EKF and RC
 //! without asking. REQUEST_DATA_STREAM sets ArduPilot's stream groups ([`stream_group`], as
-//! `GCS_MAVLink_Parameters.cpp` groups them); SET_MESSAGE_INTERVAL sets one message; both per link.
+//! `GCS_MAVLink_Parameters.cpp` groups them, [`StreamGroup`]); SET_MESSAGE_INTERVAL sets one
+//! message; both per link. The `SRn_*` parameters set a group on every link of an endpoint
+//! ([`link_params`](super::link_params)).
 //! Rates are in simulated time. The messages themselves are built by
 //! [`telemetry`](super::telemetry).
 
@@ -14,18 +16,20 @@
 use mavlink::MessageData;
 use mavlink::dialects::ardupilotmega::{
     ATTITUDE_DATA, BATTERY_STATUS_DATA, DISTANCE_SENSOR_DATA, EKF_STATUS_REPORT_DATA,
-    EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA, GPS_RAW_INT_DATA, HEARTBEAT_DATA,
-    HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, MISSION_CURRENT_DATA, MavDataStream,
-    POSITION_TARGET_LOCAL_NED_DATA, RC_CHANNELS_DATA, SERVO_OUTPUT_RAW_DATA, SYS_STATUS_DATA,
-    SYSTEM_TIME_DATA, VFR_HUD_DATA,
+    EXTENDED_SYS_STATE_DATA, FENCE_STATUS_DATA, GLOBAL_POSITION_INT_DATA, GPS_RAW_INT_DATA,
+    HEARTBEAT_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, MISSION_CURRENT_DATA,
+    MavDataStream, POSITION_TARGET_LOCAL_NED_DATA, RC_CHANNELS_DATA, SERVO_OUTPUT_RAW_DATA,
+    SYS_STATUS_DATA, SYSTEM_TIME_DATA, VFR_HUD_DATA,
 };
 
 /// Messages that can be streamed, each with its unrequested rate, Hz (0 = off until asked).
 /// GPS_RAW_INT goes with SYS_STATUS (one group, SR_EXT_STAT, one rate); RC_CHANNELS and
 /// SERVO_OUTPUT_RAW (SR_RC_CHAN) at 2 Hz; BATTERY_STATUS and EKF_STATUS_REPORT (SR_EXTRA3),
 /// slow-changing, at 1 Hz; POSITION_TARGET_LOCAL_NED (in no group on ArduCopter: asked for by
-/// SET_MESSAGE_INTERVAL) at 2 Hz while in GUIDED, since nothing is built outside it.
-pub const DEFAULT_RATES: [(u32, f32); 17] = [
+/// SET_MESSAGE_INTERVAL) at 2 Hz while in GUIDED, since nothing is built outside it;
+/// FENCE_STATUS (SR_EXT_STAT) at SYS_STATUS's rate, built only while FENCE_ENABLE is 1 (as
+/// ArduPilot sends it only with the fence enabled), so a SITL with default parameters sends none.
+pub const DEFAULT_RATES: [(u32, f32); 18] = [
     (HEARTBEAT_DATA::ID, 1.0),
     (SYS_STATUS_DATA::ID, 2.0),
     (ATTITUDE_DATA::ID, 4.0),
@@ -43,6 +47,7 @@ pub const DEFAULT_RATES: [(u32, f32); 17] = [
     (DISTANCE_SENSOR_DATA::ID, 0.0),
     (EXTENDED_SYS_STATE_DATA::ID, 0.0),
     (HOME_POSITION_DATA::ID, 0.0),
+    (FENCE_STATUS_DATA::ID, 2.0),
 ];
 
 const EXTENDED_STATUS: &[u32] = &[
@@ -50,6 +55,7 @@ const EXTENDED_STATUS: &[u32] = &[
     GPS_RAW_INT_DATA::ID,
     MISSION_CURRENT_DATA::ID,
     EXTENDED_SYS_STATE_DATA::ID,
+    FENCE_STATUS_DATA::ID,
 ];
 const POSITION: &[u32] = &[GLOBAL_POSITION_INT_DATA::ID, LOCAL_POSITION_NED_DATA::ID];
 const RC_CHANNELS: &[u32] = &[SERVO_OUTPUT_RAW_DATA::ID, RC_CHANNELS_DATA::ID];
@@ -62,20 +68,89 @@ const EXTRA3: &[u32] = &[
     EKF_STATUS_REPORT_DATA::ID,
 ];
 
+/// ArduPilot's stream groups, in the order of its `SRn_*` parameters (`GCS_MAVLink_Parameters.cpp`):
+/// each is one `SRn_<suffix>` rate and one `MAV_DATA_STREAM`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum StreamGroup {
+    /// SRn_RAW_SENS: RAW_IMU, SCALED_PRESSURE … (none sent here).
+    RawSens,
+    /// SRn_EXT_STAT: SYS_STATUS, GPS_RAW_INT, MISSION_CURRENT, FENCE_STATUS (and here
+    /// EXTENDED_SYS_STATE).
+    ExtStat,
+    /// SRn_RC_CHAN: SERVO_OUTPUT_RAW, RC_CHANNELS.
+    RcChan,
+    /// SRn_RAW_CTRL: nothing on Copter (Rover's SERVO_OUT).
+    RawCtrl,
+    /// SRn_POSITION: GLOBAL_POSITION_INT, LOCAL_POSITION_NED.
+    Position,
+    /// SRn_EXTRA1: ATTITUDE.
+    Extra1,
+    /// SRn_EXTRA2: VFR_HUD.
+    Extra2,
+    /// SRn_EXTRA3: SYSTEM_TIME, DISTANCE_SENSOR, BATTERY_STATUS, EKF_STATUS_REPORT.
+    Extra3,
+    /// SRn_PARAMS: the pace of a parameter download (here the list goes out at once).
+    Params,
+    /// SRn_ADSB: ADSB_VEHICLE (none sent here).
+    Adsb,
+}
+
+impl StreamGroup {
+    /// Every group, in `SRn_*` order.
+    pub const ALL: [StreamGroup; 10] = [
+        StreamGroup::RawSens,
+        StreamGroup::ExtStat,
+        StreamGroup::RcChan,
+        StreamGroup::RawCtrl,
+        StreamGroup::Position,
+        StreamGroup::Extra1,
+        StreamGroup::Extra2,
+        StreamGroup::Extra3,
+        StreamGroup::Params,
+        StreamGroup::Adsb,
+    ];
+
+    /// The streamed messages of the group (empty for those this SITL sends none of).
+    pub fn messages(self) -> &'static [u32] {
+        match self {
+            StreamGroup::ExtStat => EXTENDED_STATUS,
+            StreamGroup::Position => POSITION,
+            StreamGroup::RcChan => RC_CHANNELS,
+            StreamGroup::Extra1 => EXTRA1,
+            StreamGroup::Extra2 => EXTRA2,
+            StreamGroup::Extra3 => EXTRA3,
+            StreamGroup::RawSens
+            | StreamGroup::RawCtrl
+            | StreamGroup::Params
+            | StreamGroup::Adsb => &[],
+        }
+    }
+
+    /// The rate a link gets without asking, Hz: that of the group's messages that are on by
+    /// default ([`DEFAULT_RATES`]); 0 for groups with none.
+    pub fn default_hz(self) -> f32 {
+        self.messages()
+            .iter()
+            .filter_map(|id| DEFAULT_RATES.iter().find(|(m, _)| m == id))
+            .map(|(_, hz)| *hz)
+            .fold(0.0, f32::max)
+    }
+}
+
 /// ArduCopter's stream groups (`MAV_DATA_STREAM`), limited to the messages above; ALL is every
 /// group. (EXTENDED_SYS_STATE is in EXTENDED_STATUS here; ArduPilot's table has it in none.)
-fn stream_group(stream: MavDataStream) -> &'static [&'static [u32]] {
+fn stream_group(stream: MavDataStream) -> &'static [StreamGroup] {
+    use StreamGroup as G;
     match stream {
-        MavDataStream::MAV_DATA_STREAM_EXTENDED_STATUS => &[EXTENDED_STATUS],
-        MavDataStream::MAV_DATA_STREAM_POSITION => &[POSITION],
-        MavDataStream::MAV_DATA_STREAM_RC_CHANNELS => &[RC_CHANNELS],
-        MavDataStream::MAV_DATA_STREAM_EXTRA1 => &[EXTRA1],
-        MavDataStream::MAV_DATA_STREAM_EXTRA2 => &[EXTRA2],
-        MavDataStream::MAV_DATA_STREAM_EXTRA3 => &[EXTRA3],
-        MavDataStream::MAV_DATA_STREAM_ALL => {
-            &[EXTENDED_STATUS, POSITION, RC_CHANNELS, EXTRA1, EXTRA2, EXTRA3]
-        }
-        _ => &[],
+        MavDataStream::MAV_DATA_STREAM_RAW_SENSORS => &[G::RawSens],
+        MavDataStream::MAV_DATA_STREAM_EXTENDED_STATUS => &[G::ExtStat],
+        MavDataStream::MAV_DATA_STREAM_POSITION => &[G::Position],
+        MavDataStream::MAV_DATA_STREAM_RAW_CONTROLLER => &[G::RawCtrl],
+        MavDataStream::MAV_DATA_STREAM_RC_CHANNELS => &[G::RcChan],
+        MavDataStream::MAV_DATA_STREAM_EXTRA1 => &[G::Extra1],
+        MavDataStream::MAV_DATA_STREAM_EXTRA2 => &[G::Extra2],
+        MavDataStream::MAV_DATA_STREAM_EXTRA3 => &[G::Extra3],
+        MavDataStream::MAV_DATA_STREAM_ALL => &StreamGroup::ALL,
     }
 }
 
@@ -145,9 +220,16 @@ impl Streams {
         start: bool,
         now_s: f64,
     ) {
-        for id in stream_group(stream).iter().copied().flatten() {
+        for group in stream_group(stream) {
+            self.set_group(*group, if start { rate_hz as f32 } else { 0.0 }, now_s);
+        }
+    }
+
+    /// Every message of `group` at `rate_hz` (0: off), as an `SRn_*` parameter sets it.
+    pub fn set_group(&mut self, group: StreamGroup, rate_hz: f32, now_s: f64) {
+        for id in group.messages() {
             if let Some(i) = Self::slot(*id) {
-                self.interval_s[i] = if start { rate_to_interval(rate_hz as f32) } else { None };
+                self.interval_s[i] = rate_to_interval(rate_hz);
                 self.next_s[i] = now_s;
             }
         }
@@ -217,13 +299,21 @@ mod tests {
     #[test]
     fn groups_hold_the_new_messages_as_arducopter_does() {
         let mut s = Streams::default();
-        let group = |stream| stream_group(stream).concat();
+        let group = |stream| {
+            stream_group(stream)
+                .iter()
+                .flat_map(|g| g.messages().iter().copied())
+                .collect::<Vec<_>>()
+        };
         assert!(
             group(MavDataStream::MAV_DATA_STREAM_EXTENDED_STATUS).contains(&GPS_RAW_INT_DATA::ID)
         );
         assert_eq!(
             group(MavDataStream::MAV_DATA_STREAM_RC_CHANNELS),
             [SERVO_OUTPUT_RAW_DATA::ID, RC_CHANNELS_DATA::ID]
+        );
+        assert!(
+            group(MavDataStream::MAV_DATA_STREAM_EXTENDED_STATUS).contains(&FENCE_STATUS_DATA::ID)
         );
         let extra3 = group(MavDataStream::MAV_DATA_STREAM_EXTRA3);
         assert!(extra3.contains(&BATTERY_STATUS_DATA::ID));
@@ -241,5 +331,18 @@ mod tests {
         s.request_data_stream(MavDataStream::MAV_DATA_STREAM_ALL, 10, true, 0.0);
         assert_eq!(s.interval_us(EKF_STATUS_REPORT_DATA::ID), 100_000);
         assert_eq!(s.interval_us(SERVO_OUTPUT_RAW_DATA::ID), 100_000);
+    }
+
+    #[test]
+    fn group_defaults_are_the_default_column() {
+        let hz: Vec<f32> = StreamGroup::ALL.iter().map(|g| g.default_hz()).collect();
+        assert_eq!(hz, [0.0, 2.0, 2.0, 0.0, 4.0, 4.0, 4.0, 1.0, 0.0, 0.0]);
+        let mut s = Streams::default();
+        s.set_group(StreamGroup::ExtStat, 5.0, 0.0);
+        assert_eq!(s.interval_us(MISSION_CURRENT_DATA::ID), 200_000, "every message of the group");
+        assert_eq!(s.interval_us(SYS_STATUS_DATA::ID), 200_000);
+        s.set_group(StreamGroup::Position, 0.0, 0.0);
+        assert_eq!(s.interval_us(LOCAL_POSITION_NED_DATA::ID), -1);
+        assert_eq!(s.interval_us(ATTITUDE_DATA::ID), 250_000, "other groups untouched");
     }
 }

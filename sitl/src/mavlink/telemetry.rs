@@ -13,7 +13,7 @@ use std::f32::consts::TAU;
 use mavlink::MessageData;
 use mavlink::dialects::ardupilotmega::{
     ATTITUDE_DATA, AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA, DISTANCE_SENSOR_DATA,
-    EKF_STATUS_REPORT_DATA, EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA,
+    EKF_STATUS_REPORT_DATA, EXTENDED_SYS_STATE_DATA, FENCE_STATUS_DATA, GLOBAL_POSITION_INT_DATA,
     GPS_GLOBAL_ORIGIN_DATA, GPS_RAW_INT_DATA, GpsFixType, HEARTBEAT_DATA, HOME_POSITION_DATA,
     LOCAL_POSITION_NED_DATA, MISSION_CURRENT_DATA, MavAutopilot, MavDistanceSensor, MavMessage,
     MavModeFlag, MavProtocolCapability, MavSensorOrientation, MavState, MavType, MavVtolState,
@@ -23,7 +23,7 @@ use mavlink::dialects::ardupilotmega::{
 
 use depthnav_contract::frames::{enu_to_ned, enu_yaw_to_ned};
 
-use super::autopilot::{Autopilot, GuidedTarget, LandedState, Mode};
+use super::autopilot::{Autopilot, FenceStatus, GuidedTarget, LandedState, Mode};
 use super::copter;
 use super::geo::GeoOrigin;
 
@@ -98,6 +98,8 @@ pub struct Snapshot {
     pub prearm_ok: bool,
     /// The mission.
     pub mission: MissionStatus,
+    /// The geofence.
+    pub fence: FenceStatus,
 }
 
 impl Snapshot {
@@ -136,6 +138,7 @@ pub fn build(message_id: u32, s: &Snapshot) -> Option<MavMessage> {
         SYS_STATUS_DATA::ID => status::sys_status(s),
         BATTERY_STATUS_DATA::ID => status::battery_status(s),
         EKF_STATUS_REPORT_DATA::ID => status::ekf_status_report(),
+        FENCE_STATUS_DATA::ID => status::fence_status(s)?,
         POSITION_TARGET_LOCAL_NED_DATA::ID => control::position_target_local_ned(s)?,
         RC_CHANNELS_DATA::ID => control::rc_channels(s),
         SERVO_OUTPUT_RAW_DATA::ID => control::servo_output_raw(s),
@@ -398,6 +401,7 @@ mod tests {
             depth_healthy: true,
             prearm_ok: true,
             mission: MissionStatus { seq: 1, count: 1, running: false, auto: false },
+            fence: FenceStatus::default(),
         }
     }
 

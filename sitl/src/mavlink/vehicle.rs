@@ -141,6 +141,7 @@ impl Vehicle {
             depth_healthy: !params.depth_failed(),
             prearm_ok: !ap.crashed() && view.landed,
             mission: MissionStatus::of(ap, mission_count),
+            fence: ap.fence_status(&params.fence()),
         }
     }
 

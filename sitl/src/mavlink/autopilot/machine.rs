@@ -1,6 +1,8 @@
 //! The mode machine: arming and its checks, mode changes, the land detector's latch,
 //! auto-disarm, crashes, and one step of whichever mode flies.
 
+use super::fence::{Fence, FenceStatus};
+use super::fence::{FenceAction, FenceConfig, GIVE_UP_DISTANCE_M};
 use super::guided::{Guided, GuidedTarget};
 use super::mission::{Auto, Executor, MissionCommand, NavItem, first_nav_item};
 use super::rtl::Rtl;
@@ -28,6 +30,8 @@ pub struct Autopilot {
     /// DO_CHANGE_SPEED's horizontal speed for this mode's position moves, m/s (`None`:
     /// WPNAV_SPEED); forgotten at the next mode change, as Copter's modes start from WPNAV_SPEED.
     position_speed: Option<f32>,
+    /// The geofence's breaches.
+    fence: Fence,
 }
 
 impl Autopilot {
@@ -46,6 +50,7 @@ impl Autopilot {
             mission: Executor::default(),
             landed_since: None,
             position_speed: None,
+            fence: Fence::default(),
         }
     }
 
@@ -89,6 +94,11 @@ impl Autopilot {
     /// Whether AUTO is flying the mission now.
     pub fn mission_running(&self) -> bool {
         self.mission.running
+    }
+
+    /// The fence's status under `cfg` (SYS_STATUS, FENCE_STATUS).
+    pub fn fence_status(&self, cfg: &FenceConfig) -> FenceStatus {
+        self.fence.status(cfg)
     }
 
     /// Takes the events raised since the last call.
@@ -137,7 +147,8 @@ impl Autopilot {
             } else if !self.mode.allows_arming() {
                 Some("Arm: Mode not armable".to_string())
             } else {
-                None
+                let fence = self.fence.prearm(&settings.fence).filter(|_| settings.arming_check);
+                fence.map(|r| format!("PreArm: {r}"))
             };
             if let Some(reason) = refusal {
                 self.core.text(Severity::Critical, reason.clone());
@@ -348,6 +359,7 @@ impl Autopilot {
         settings: &Settings,
         mission: &[MissionCommand],
     ) -> Setpoint {
+        self.fence_check(view, settings, mission);
         if self.rtl_pending {
             self.rtl_pending = false;
             self.rtl = Rtl::start(view.position[2], self.core.home, settings);
@@ -391,6 +403,55 @@ impl Autopilot {
                     Setpoint::still()
                 }
             },
+        }
+    }
+
+    /// ArduCopter's `fence_check`: checks the fence (armed or not, so the pre-arm check sees a
+    /// breach); armed, a new breach is reported in the air and acted on: on the floor it
+    /// disarms, more than [`GIVE_UP_DISTANCE_M`] outside it lands, otherwise FENCE_ACTION. Back
+    /// inside, "Fence breach cleared".
+    fn fence_check(&mut self, view: &VehicleView, settings: &Settings, mission: &[MissionCommand]) {
+        let home = self.core.home;
+        let (dx, dy) = (view.position[0] - home[0], view.position[1] - home[1]);
+        let altitude = view.position[2] - home[2];
+        let was = self.fence.breached().any();
+        let fresh =
+            self.fence.check(&settings.fence, (dx * dx + dy * dy).sqrt(), altitude, view.time_s);
+        if !self.armed {
+            return;
+        }
+        if !fresh.any() {
+            if was && !self.fence.breached().any() && !self.core.landed {
+                self.core.text(Severity::Notice, "Fence breach cleared");
+            }
+            return;
+        }
+        if !self.core.landed {
+            self.core.text(Severity::Notice, format!("{} breached", fresh.names()));
+        }
+        let action = settings.fence.action;
+        if action == FenceAction::ReportOnly {
+            return;
+        }
+        if self.core.landed {
+            self.disarm_now("Disarming motors");
+            return;
+        }
+        let mode = if self.fence.breach_distance(fresh) > GIVE_UP_DISTANCE_M {
+            Mode::Land
+        } else {
+            match action {
+                FenceAction::Rtl | FenceAction::SmartRtlOrRtl => Mode::Rtl,
+                FenceAction::Brake => Mode::Brake,
+                FenceAction::Land | FenceAction::SmartRtlOrLand | FenceAction::ReportOnly => {
+                    Mode::Land
+                }
+            }
+        };
+        // Entering the mode it is already in changes nothing, as in ArduCopter; these modes
+        // cannot refuse, so there is no fall-back to LAND.
+        if self.mode != mode {
+            let _ = self.set_mode(mode, view, mission);
         }
     }
 

@@ -13,9 +13,12 @@
 //! - [`guided`]: GUIDED's targets, takeoff climb and velocity timeout.
 //! - [`mission`]: the mission executor (AUTO) and the items it flies.
 //! - [`rtl`]: return to launch (climb, return, land).
+//! - [`fence`]: the geofence (a cylinder around home: FENCE_ALT_MAX, FENCE_RADIUS), its breaches
+//!   and pre-arm checks; the machine takes FENCE_ACTION on a new breach.
 //! - [`types`]: what goes in and out ([`VehicleView`], [`Settings`], [`Event`], [`Mode`], …);
 //!   [`setpoints`]: the setpoints the modes share.
 
+pub mod fence;
 pub mod guided;
 pub mod machine;
 pub mod mission;
@@ -26,6 +29,7 @@ pub mod types;
 #[cfg(test)]
 mod tests;
 
+pub use fence::{Breaches, Fence, FenceAction, FenceConfig, FenceStatus};
 pub use guided::{GuidedTarget, YawTarget};
 pub use machine::Autopilot;
 pub use mission::{Location, MissionCommand, NavItem};

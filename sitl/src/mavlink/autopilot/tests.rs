@@ -344,3 +344,88 @@ fn change_speed_lasts_for_guided_and_auto_until_the_mode_changes() {
     ap.set_position_speed(1.0).unwrap();
     assert_eq!(ap.position_speed_mps(), Some(1.0), "and takes one, as Copter's RTL does");
 }
+
+/// Flies `seconds` under `settings`.
+fn run_with(ap: &mut Autopilot, pm: &mut PointMass, seconds: f64, settings: &Settings) {
+    for _ in 0..(seconds / DT).round() as usize {
+        let sp = ap.update(&pm.view, settings, &[]);
+        pm.step(&sp, ap.armed());
+    }
+}
+
+fn fenced(action: FenceAction) -> Settings {
+    let fence = FenceConfig {
+        enabled: true,
+        alt_max: false,
+        radius_m: 2.0,
+        action,
+        ..FenceConfig::default()
+    };
+    Settings { fence, ..Settings::default() }
+}
+
+#[test]
+fn a_circle_breach_in_guided_switches_to_rtl_which_clears_it() {
+    let (mut ap, mut pm) = airborne();
+    let settings = fenced(FenceAction::Rtl);
+    let east = GuidedTarget::Velocity { velocity: [1.0, 0.0, 0.0], yaw: YawTarget::Hold };
+    assert!(ap.guided_target(Ok(east), &pm.view));
+    run_with(&mut ap, &mut pm, 1.5, &settings);
+    assert_eq!(ap.mode(), Mode::Guided, "inside 2 m");
+    run_with(&mut ap, &mut pm, 1.0, &settings);
+    assert_eq!(ap.mode(), Mode::Rtl);
+    assert!(ap.fence_status(&settings.fence).breach_time_s > 0.0);
+    run_with(&mut ap, &mut pm, 12.0, &settings);
+    let said = texts(&mut ap);
+    let at = |t: &str| said.iter().position(|s| s == t);
+    let (breached, cleared) = (at("Circle fence breached"), at("Fence breach cleared"));
+    assert!(breached.is_some() && breached < cleared, "{said:?}");
+    assert!(!ap.armed(), "RTL landed at home");
+    let status = ap.fence_status(&settings.fence);
+    assert!(!status.breached.any() && status.count == 1);
+}
+
+#[test]
+fn fence_actions_report_land_or_brake() {
+    for (action, mode) in [
+        (FenceAction::ReportOnly, Mode::Guided),
+        (FenceAction::Land, Mode::Land),
+        (FenceAction::Brake, Mode::Brake),
+        (FenceAction::SmartRtlOrLand, Mode::Land),
+        (FenceAction::SmartRtlOrRtl, Mode::Rtl),
+    ] {
+        let (mut ap, mut pm) = airborne();
+        let settings = fenced(action);
+        let east = GuidedTarget::Velocity { velocity: [1.0, 0.0, 0.0], yaw: YawTarget::Hold };
+        ap.guided_target(Ok(east), &pm.view);
+        run_with(&mut ap, &mut pm, 2.5, &settings);
+        assert_eq!(ap.mode(), mode, "{action:?}");
+        assert!(texts(&mut ap).iter().any(|t| t == "Circle fence breached"), "{action:?}");
+    }
+}
+
+#[test]
+fn the_fence_refuses_arming_and_disarms_on_the_floor() {
+    let mut ap = Autopilot::new(HOME);
+    let mut pm = PointMass::new();
+    ap.set_mode(Mode::Guided, &pm.view, &[]).unwrap();
+    let none = Settings {
+        fence: FenceConfig { circle: false, alt_max: false, ..fenced(FenceAction::Rtl).fence },
+        ..Settings::default()
+    };
+    assert_eq!(
+        ap.arm(&pm.view, false, &none).unwrap_err(),
+        "PreArm: Fences enabled, but none selected"
+    );
+    // Armed on the floor outside the fence (forced): a new breach disarms.
+    let tiny = Settings {
+        fence: FenceConfig { radius_m: 1.0, margin_m: 0.5, ..fenced(FenceAction::Rtl).fence },
+        ..Settings::default()
+    };
+    pm.view.position[0] += 1.5;
+    ap.arm(&pm.view, true, &tiny).unwrap();
+    run_with(&mut ap, &mut pm, 0.05, &tiny);
+    assert!(!ap.armed());
+    assert!(!texts(&mut ap).iter().any(|t| t.contains("breached")), "not reported on the floor");
+    assert!(ap.arm(&pm.view, false, &tiny).unwrap_err().contains("Vehicle breaching Circle fence"));
+}

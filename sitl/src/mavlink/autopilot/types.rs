@@ -1,6 +1,8 @@
 //! What the autopilot takes and gives: the vehicle as it sees it, its settings, its modes and the
 //! events it raises. Plain values; the MAVLink front end maps them to and from the wire.
 
+use super::fence::FenceConfig;
+
 /// ArduCopter flight modes this vehicle flies (the front end maps them to `custom_mode` numbers).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Mode {
@@ -38,6 +40,8 @@ pub enum Severity {
     Critical,
     /// Refused commands and setpoints.
     Warning,
+    /// Fence breaches (ArduPilot sends them as NOTICE).
+    Notice,
     /// Arming, disarming, mission progress.
     Info,
 }
@@ -88,6 +92,8 @@ pub struct Settings {
     pub disarm_delay_s: f32,
     /// ARMING_CHECK != 0: run the pre-arm checks.
     pub arming_check: bool,
+    /// FENCE_*: the geofence.
+    pub fence: FenceConfig,
 }
 
 impl Default for Settings {
@@ -99,6 +105,7 @@ impl Default for Settings {
             wp_radius_m: 0.5,
             disarm_delay_s: 10.0,
             arming_check: true,
+            fence: FenceConfig::default(),
         }
     }
 }

@@ -48,7 +48,7 @@ pub fn rc_override(cx: &mut Context, from: Origin, _m: &RC_CHANNELS_OVERRIDE_DAT
 
 /// MANUAL_CONTROL: ignored, with a warning (when addressed to us).
 pub fn manual_control(cx: &mut Context, from: Origin, m: &MANUAL_CONTROL_DATA) {
-    if addressed_to_us(m.target, 0) {
+    if addressed_to_us(cx.params.system_id(), m.target, 0) {
         warn(cx, from, MANUAL_CONTROL_DATA::ID, "MANUAL_CONTROL ignored: no RC input in this SITL");
     }
 }

@@ -105,14 +105,20 @@ pub fn handle_frame(
 ) -> Followup {
     match frame.message_id {
         COMMAND_LONG_DATA::ID | COMMAND_INT_DATA::ID => match CommandRequest::from_frame(frame) {
-            Some(cmd) if addressed_to_us(cmd.target_system, cmd.target_component) => {
+            Some(cmd)
+                if addressed_to_us(
+                    cx.params.system_id(),
+                    cmd.target_system,
+                    cmd.target_component,
+                ) =>
+            {
                 command::handle(cx, from, &cmd)
             }
             _ => Followup::None,
         },
         MISSION_ITEM_DATA::ID | MISSION_ITEM_INT_DATA::ID => {
             if let Some(item) = MissionItem::from_frame(frame)
-                && addressed_to_us(item.target_system, item.target_component)
+                && addressed_to_us(cx.params.system_id(), item.target_system, item.target_component)
             {
                 if guided::is_guided_item(&item) && !cx.missions.uploading() {
                     guided::mission_item(cx, from, &item);
@@ -123,16 +129,16 @@ pub fn handle_frame(
             Followup::None
         }
         _ => match msg {
-            Some(msg) if is_for_us(&msg) => handle_message(cx, from, msg),
+            Some(msg) if is_for_us(cx.params.system_id(), &msg) => handle_message(cx, from, msg),
             _ => Followup::None,
         },
     }
 }
 
-/// Whether a decoded message is addressed to us (or has no target).
-fn is_for_us(msg: &MavMessage) -> bool {
+/// Whether a decoded message is addressed to the vehicle with system id `own` (or has no target).
+fn is_for_us(own: u8, msg: &MavMessage) -> bool {
     match msg.target_system_id() {
-        Some(system) => addressed_to_us(system, msg.target_component_id().unwrap_or(0)),
+        Some(system) => addressed_to_us(own, system, msg.target_component_id().unwrap_or(0)),
         None => true,
     }
 }

@@ -1,7 +1,9 @@
 //! The parameter protocol, as ArduPilot's `GCS_Param`: PARAM_REQUEST_LIST, PARAM_REQUEST_READ
 //! (by name or index) and PARAM_SET, answered with PARAM_VALUE. A set is stored rounded and
 //! clamped (see [`params`](crate::mavlink::params)) and its PARAM_VALUE goes to every link; an
-//! unknown name or a value that is not a number is refused with a status text.
+//! unknown name or a value that is not a number is refused with a status text, and so is a value
+//! this SITL cannot honour (`SERIALn_PROTOCOL` 1 …), whose PARAM_VALUE then carries the value
+//! kept.
 
 use mavlink::dialects::ardupilotmega::{
     MavMessage, MavSeverity, PARAM_REQUEST_READ_DATA, PARAM_SET_DATA, PARAM_VALUE_DATA,
@@ -9,7 +11,7 @@ use mavlink::dialects::ardupilotmega::{
 
 use super::{Context, Followup, status_text};
 use crate::mavlink::outbox::{Destination, Origin};
-use crate::mavlink::params::Params;
+use crate::mavlink::params::{ParamError, Params};
 
 /// PARAM_VALUE of the parameter at `index`.
 pub fn value(params: &Params, index: usize) -> Option<MavMessage> {
@@ -58,6 +60,11 @@ pub fn set(cx: &mut Context, m: &PARAM_SET_DATA) -> Followup {
         }
         Err(e) => {
             status_text(cx.out, MavSeverity::MAV_SEVERITY_WARNING, &format!("Param: {e}"));
+            if let ParamError::Refused { .. } = e
+                && let Some(index) = cx.params.index_of(name)
+            {
+                send(cx, Destination::All, index);
+            }
             Followup::None
         }
     }
@@ -69,7 +76,7 @@ mod tests {
 
     use super::*;
     use crate::mavlink::gcs::harness::{GCS, Harness, text};
-    use crate::mavlink::params::{DEFS, Id};
+    use crate::mavlink::params::Id;
 
     fn param_set(name: &str, value: f32) -> PARAM_SET_DATA {
         PARAM_SET_DATA {
@@ -101,7 +108,7 @@ mod tests {
         let mut h = Harness::new();
         request_list(&mut h.cx(), GCS);
         let all = values(&mut h);
-        assert_eq!(all.len(), DEFS.len());
+        assert_eq!(all.len(), h.params.count());
         assert!(
             all.iter().enumerate().all(|(i, v)| v.3 as usize == i && v.0 == Destination::Link(7))
         );
@@ -141,5 +148,25 @@ mod tests {
         assert!(texts[0].starts_with("Param: unknown parameter"));
         assert!(texts[1].starts_with("Param: GUID_TIMEOUT: value NaN"), "{}", texts[1]);
         assert_eq!(h.params.get(Id::GUID_TIMEOUT), 3.0);
+    }
+
+    #[test]
+    fn a_value_this_sitl_cannot_honour_is_refused_and_the_kept_value_sent() {
+        let mut h = Harness::new();
+        assert_eq!(set(&mut h.cx(), &param_set("SERIAL2_PROTOCOL", 5.0)), Followup::None);
+        let replies = h.replies();
+        let texts: Vec<String> = replies
+            .iter()
+            .filter_map(|r| match &r.payload {
+                crate::mavlink::outbox::Payload::Message(m) => text(m),
+                _ => None,
+            })
+            .collect();
+        assert!(texts[0].contains("SERIAL2_PROTOCOL 5 refused"), "{texts:?}");
+        assert!(replies.iter().any(|r| matches!(&r.payload,
+            crate::mavlink::outbox::Payload::Message(MavMessage::PARAM_VALUE(v)) if v.param_value == 2.0)));
+        let index = h.params.index_of("SERIAL2_BAUD").unwrap();
+        assert_eq!(set(&mut h.cx(), &param_set("SERIAL2_BAUD", 921.0)), Followup::ParamSet(index));
+        assert_eq!(h.params.at(index).unwrap().1, 921.0);
     }
 }

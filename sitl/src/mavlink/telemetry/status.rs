@@ -4,9 +4,9 @@
 //! the simulator's truth, so both always report healthy.
 
 use mavlink::dialects::ardupilotmega::{
-    BATTERY_STATUS_DATA, EKF_STATUS_REPORT_DATA, EkfStatusFlags, MavBatteryChargeState,
-    MavBatteryFault, MavBatteryFunction, MavBatteryMode, MavBatteryType, MavMessage,
-    MavSysStatusSensor, MavSysStatusSensorExtended, SYS_STATUS_DATA,
+    BATTERY_STATUS_DATA, EKF_STATUS_REPORT_DATA, EkfStatusFlags, FENCE_STATUS_DATA, FenceBreach,
+    FenceMitigate, MavBatteryChargeState, MavBatteryFault, MavBatteryFunction, MavBatteryMode,
+    MavBatteryType, MavMessage, MavSysStatusSensor, MavSysStatusSensorExtended, SYS_STATUS_DATA,
 };
 
 use super::Snapshot;
@@ -28,11 +28,22 @@ pub(super) fn sys_status(s: &Snapshot) -> MavMessage {
         | S::MAV_SYS_STATUS_SENSOR_BATTERY
         | S::MAV_SYS_STATUS_PREARM_CHECK;
     // The lidar is the "laser position" sensor, the depth camera the proximity sensor.
-    let present =
+    let mut present =
         always | S::MAV_SYS_STATUS_SENSOR_LASER_POSITION | S::MAV_SYS_STATUS_SENSOR_PROXIMITY;
-    // ArduPilot reports the geofence healthy (not breached) even when there is no fence; MAVProxy
-    // says "fence breach" otherwise.
-    let mut health = always | S::MAV_SYS_STATUS_GEOFENCE;
+    let mut enabled = present;
+    // The geofence as ArduPilot reports it: present when a fence type is configured (FENCE_TYPE,
+    // enabled or not), enabled with FENCE_ENABLE and an action, healthy unless breached (also
+    // when there is no fence: MAVProxy says "fence breach" otherwise).
+    if s.fence.present {
+        present |= S::MAV_SYS_STATUS_GEOFENCE;
+    }
+    if s.fence.enabled {
+        enabled |= S::MAV_SYS_STATUS_GEOFENCE;
+    }
+    let mut health = always;
+    if !s.fence.breached.any() {
+        health |= S::MAV_SYS_STATUS_GEOFENCE;
+    }
     if s.lidar_min_m.is_some() {
         health |= S::MAV_SYS_STATUS_SENSOR_LASER_POSITION;
     }
@@ -45,7 +56,7 @@ pub(super) fn sys_status(s: &Snapshot) -> MavMessage {
     let battery = Battery::of(s);
     MavMessage::SYS_STATUS(SYS_STATUS_DATA {
         onboard_control_sensors_present: present,
-        onboard_control_sensors_enabled: present,
+        onboard_control_sensors_enabled: enabled,
         onboard_control_sensors_health: health,
         load: 0,
         voltage_battery: battery.voltage_mv,
@@ -61,6 +72,31 @@ pub(super) fn sys_status(s: &Snapshot) -> MavMessage {
         onboard_control_sensors_enabled_extended: MavSysStatusSensorExtended::empty(),
         onboard_control_sensors_health_extended: MavSysStatusSensorExtended::empty(),
     })
+}
+
+/// FENCE_STATUS as ArduCopter sends it: only while FENCE_ENABLE is 1; a circle breach is
+/// BOUNDARY (over MAXALT when both are breached), the time that of the first breach since the
+/// fence was last clear. No avoidance limits anything: mitigation unknown, as ArduPilot without
+/// AC_Avoid.
+pub(super) fn fence_status(s: &Snapshot) -> Option<MavMessage> {
+    let f = &s.fence;
+    if !f.on {
+        return None;
+    }
+    let breach_type = if f.breached.circle {
+        FenceBreach::FENCE_BREACH_BOUNDARY
+    } else if f.breached.alt_max {
+        FenceBreach::FENCE_BREACH_MAXALT
+    } else {
+        FenceBreach::FENCE_BREACH_NONE
+    };
+    Some(MavMessage::FENCE_STATUS(FENCE_STATUS_DATA {
+        breach_time: (f.breach_time_s * 1000.0) as u32,
+        breach_count: f.count,
+        breach_status: u8::from(f.breached.any()),
+        breach_type,
+        breach_mitigation: FenceMitigate::FENCE_MITIGATE_UNKNOWN,
+    }))
 }
 
 /// The battery SYS_STATUS and BATTERY_STATUS both report: a full 3S pack at ArduPilot SITL's
@@ -174,5 +210,35 @@ mod tests {
                 | EkfStatusFlags::EKF_UNINITIALIZED
         ));
         assert!(e.velocity_variance < 0.5 && e.pos_horiz_variance < 0.5);
+    }
+
+    #[test]
+    fn the_geofence_is_reported_as_ardupilot_does() {
+        use crate::mavlink::autopilot::{Breaches, FenceStatus};
+        use MavSysStatusSensor as S;
+        let bits = |s: &Snapshot| {
+            let MavMessage::SYS_STATUS(m) = sys_status(s) else { panic!() };
+            let g = |b: MavSysStatusSensor| b.contains(S::MAV_SYS_STATUS_GEOFENCE);
+            (
+                g(m.onboard_control_sensors_present),
+                g(m.onboard_control_sensors_enabled),
+                g(m.onboard_control_sensors_health),
+            )
+        };
+        assert_eq!(bits(&snapshot()), (false, false, true), "no fence: healthy");
+        assert!(fence_status(&snapshot()).is_none(), "FENCE_STATUS only with FENCE_ENABLE");
+        let on = FenceStatus { present: true, enabled: true, on: true, ..FenceStatus::default() };
+        assert_eq!(bits(&Snapshot { fence: on, ..snapshot() }), (true, true, true));
+        let breached = FenceStatus {
+            breached: Breaches { alt_max: true, circle: true },
+            count: 3,
+            breach_time_s: 2.5,
+            ..on
+        };
+        let s = Snapshot { fence: breached, ..snapshot() };
+        assert_eq!(bits(&s), (true, true, false));
+        let Some(MavMessage::FENCE_STATUS(f)) = fence_status(&s) else { panic!() };
+        assert_eq!((f.breach_status, f.breach_count, f.breach_time), (1, 3, 2500));
+        assert_eq!(f.breach_type, FenceBreach::FENCE_BREACH_BOUNDARY);
     }
 }
