@@ -184,8 +184,13 @@ impl TaskConfig {
         if !(self.turn_zone_fov_deg > 0.0 && self.turn_zone_fov_deg <= 360.0) {
             return Err("turn_zone_fov_deg must lie in (0, 360]".into());
         }
-        if self.room_kind_weights.0.iter().sum::<u32>() == 0 {
+        // Summed in u64: the room generator draws below their u32 sum, which must not overflow.
+        let total: u64 = self.room_kind_weights.0.iter().map(|&w| u64::from(w)).sum();
+        if total == 0 {
             return Err("room_kind_weights must not all be 0".into());
+        }
+        if total > u64::from(u32::MAX) {
+            return Err(format!("room_kind_weights must add up to at most {}", u32::MAX));
         }
         let shares = [
             ("random_spawn_prob", self.random_spawn_prob),
@@ -248,5 +253,14 @@ mod tests {
             "1.5 m is the high-speed zone"
         );
         assert_eq!(reward(&task, &straight, 3.0, true), -10.0);
+    }
+
+    #[test]
+    fn kind_weights_must_draw_something_and_add_up_in_u32() {
+        let with = |w| TaskConfig { room_kind_weights: KindWeights(w), ..TaskConfig::default() };
+        assert!(with([0, 0, 0, 0]).validate().unwrap_err().contains("not all be 0"));
+        let err = with([u32::MAX, 1, 0, 0]).validate().unwrap_err();
+        assert!(err.contains("add up to at most"), "{err}");
+        with([u32::MAX, 0, 0, 0]).validate().expect("the largest sum the generator draws below");
     }
 }
