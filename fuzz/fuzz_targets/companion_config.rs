@@ -1,0 +1,4 @@
+#![no_main]
+//! Fuzz target `companion_config`: the body is depthnav_fuzz_harness::configs::companion_config (docs/fuzzing.md).
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| depthnav_fuzz_harness::configs::companion_config(data));

@@ -1,0 +1,4 @@
+#![no_main]
+//! Fuzz target `mavlink_dispatch`: the body is depthnav_fuzz_harness::mavlink::mavlink_dispatch (docs/fuzzing.md).
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| depthnav_fuzz_harness::mavlink::mavlink_dispatch(data));
