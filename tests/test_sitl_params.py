@@ -9,7 +9,7 @@ import time
 import pexpect
 import pytest
 
-from helpers.mavproxy import MAVPROXY, MavProxy
+from helpers.mavproxy import MavProxy
 from helpers.sitl import ROOT, mavlink
 
 PARM = ROOT / "deploy" / "ardupilot.parm"
@@ -117,7 +117,6 @@ def test_a_fence_breach_in_guided_triggers_rtl_and_is_reported(vehicle):
     assert vehicle.wait_armed(False, timeout=20) is not None
 
 
-@pytest.mark.skipif(not MAVPROXY.exists(), reason="MAVProxy is not installed in this venv (scripts/bootstrap.sh)")
 def test_mavproxy_param_load_loads_the_deploy_file(sitl, tmp_path):
     lines = [ln.split("#")[0].split() for ln in PARM.read_text().splitlines()]
     params = {a[0]: float(a[1]) for a in lines if len(a) == 2}
