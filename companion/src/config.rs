@@ -13,6 +13,7 @@ use depthnav_contract::{CAMERA, POLICY_PERIOD_S};
 use serde::Deserialize;
 
 use crate::depth_check::CheckConfig;
+use crate::link::SigningKey;
 use crate::messages::COMPANION_COMPONENT_ID;
 
 /// The autopilot link used when none is given: the SITL's companion port.
@@ -107,6 +108,12 @@ pub struct Args {
     #[arg(long)]
     pub component_id: Option<u8>,
 
+    /// MAVLink 2 signing key file (32 raw bytes, or a passphrase hashed with SHA-256 as MAVProxy's
+    /// `signing setup`), accessible by its owner only (chmod 600): every message is signed with
+    /// it [default: unsigned].
+    #[arg(long, value_name = "FILE")]
+    pub signing_key_file: Option<PathBuf>,
+
     /// Seconds between status lines on stderr; 0 for none [default: 5].
     #[arg(long)]
     pub status_interval_s: Option<f64>,
@@ -168,6 +175,8 @@ pub struct Settings {
     pub system_id: u8,
     /// Own MAVLink component id.
     pub component_id: u8,
+    /// Signs every message with this key (None: unsigned). Its `Debug` shows no key.
+    pub signing_key: Option<SigningKey>,
     /// Status line interval (None: silent).
     pub status_interval: Option<Duration>,
     /// Depth checks' thresholds.
@@ -248,6 +257,7 @@ impl Args {
             max_steps: over.max_steps.or(self.max_steps),
             system_id: over.system_id.or(self.system_id),
             component_id: over.component_id.or(self.component_id),
+            signing_key_file: over.signing_key_file.or(self.signing_key_file),
             status_interval_s: over.status_interval_s.or(self.status_interval_s),
             max_frame_age_s: over.max_frame_age_s.or(self.max_frame_age_s),
             max_invalid_share: over.max_invalid_share.or(self.max_invalid_share),
@@ -307,6 +317,13 @@ impl Args {
             });
         }
         let status = positive_or_zero("status_interval_s", self.status_interval_s.unwrap_or(5.0))?;
+        let signing_key = match &self.signing_key_file {
+            Some(path) => Some(SigningKey::load(path).map_err(|e| ConfigError::Invalid {
+                name: "signing_key_file",
+                message: e.to_string(),
+            })?),
+            None => None,
+        };
         Ok(Settings {
             mavlink,
             depth,
@@ -333,6 +350,7 @@ impl Args {
             max_steps: self.max_steps,
             system_id: self.system_id.unwrap_or(1),
             component_id: self.component_id.unwrap_or(COMPANION_COMPONENT_ID),
+            signing_key,
             status_interval: (status > 0.0).then(|| Duration::from_secs_f64(status)),
             checks,
             resume_good_frames: self.resume_good_frames.unwrap_or(5).max(1),
@@ -449,6 +467,28 @@ mod tests {
         let e =
             flags(&["--replay", "x.dndf", "--depth-listen", "127.0.0.1:1"]).resolve().unwrap_err();
         assert!(e.to_string().contains("not both"), "{e}");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn the_signing_key_file_is_read_owner_only_and_never_shown() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = std::env::temp_dir().join(format!("companion-signing-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let key = dir.join("signing.key");
+        std::fs::write(&key, "open-sesame\n").unwrap();
+        std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o640)).unwrap();
+        let path = key.to_str().unwrap();
+        let e = flags(&["--signing-key-file", path]).resolve().unwrap_err().to_string();
+        assert!(e.starts_with("setting signing_key_file:") && e.contains("too open"), "{e}");
+        std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o600)).unwrap();
+        let config = dir.join("companion.toml");
+        std::fs::write(&config, format!("signing_key_file = \"{path}\"\n")).unwrap();
+        let s = Args::load(flags(&["--config", config.to_str().unwrap()])).unwrap();
+        assert_eq!(s.signing_key, Some(SigningKey::from_passphrase(b"open-sesame")));
+        assert!(!format!("{s:?}").contains("sesame"));
+        assert_eq!(flags(&[]).resolve().unwrap().signing_key, None);
+        std::fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]

@@ -13,8 +13,17 @@ use num_traits::FromPrimitive;
 /// MAV_COMP_ID_ONBOARD_COMPUTER: the component id a companion computer uses.
 pub const COMPANION_COMPONENT_ID: u8 = 191;
 
-/// ArduPilot's "velocity + yaw rate" type_mask: position, acceleration and yaw ignored.
-pub const TYPE_MASK_VELOCITY_YAW_RATE: u16 = 1479;
+/// ArduPilot's "velocity + yaw rate" type_mask (1479): position, acceleration and yaw ignored.
+pub const TYPE_MASK_VELOCITY_YAW_RATE: PositionTargetTypemask = {
+    use PositionTargetTypemask as T;
+    T::POSITION_TARGET_TYPEMASK_X_IGNORE
+        .union(T::POSITION_TARGET_TYPEMASK_Y_IGNORE)
+        .union(T::POSITION_TARGET_TYPEMASK_Z_IGNORE)
+        .union(T::POSITION_TARGET_TYPEMASK_AX_IGNORE)
+        .union(T::POSITION_TARGET_TYPEMASK_AY_IGNORE)
+        .union(T::POSITION_TARGET_TYPEMASK_AZ_IGNORE)
+        .union(T::POSITION_TARGET_TYPEMASK_YAW_IGNORE)
+};
 
 /// A velocity command in MAVLink's BODY_NED frame: FRD axes (forward, right, down), heading-aligned.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -63,7 +72,7 @@ pub fn setpoint(v: &BodyVelocity, target: (u8, u8), time_boot_ms: u32) -> MavMes
         target_system: target.0,
         target_component: target.1,
         coordinate_frame: MavFrame::MAV_FRAME_BODY_NED,
-        type_mask: PositionTargetTypemask::from_bits_retain(TYPE_MASK_VELOCITY_YAW_RATE),
+        type_mask: TYPE_MASK_VELOCITY_YAW_RATE,
         vx: v.forward_mps,
         vy: v.right_mps,
         vz: v.down_mps,
@@ -87,11 +96,6 @@ pub fn heartbeat(active: bool) -> MavMessage {
         mavlink_version: 3,
     })
 }
-
-/// MAVLink message ids the companion asks the autopilot to stream.
-pub const MSG_ID_LOCAL_POSITION_NED: u32 = 32;
-/// EXTENDED_SYS_STATE (landed state).
-pub const MSG_ID_EXTENDED_SYS_STATE: u32 = 245;
 
 /// MAV_CMD_SET_MESSAGE_INTERVAL (511): stream message `id` every `interval_s` seconds.
 pub fn message_interval(target: (u8, u8), id: u32, interval_s: f32) -> MavMessage {

@@ -5,6 +5,8 @@ use std::time::{Duration, Instant};
 
 use depthnav_contract::{ACTIONS, FrameClock, FrameStack, ObservationSpec, action::argmax};
 use depthnav_policy::{ModelError, QNetwork};
+use mavlink::MessageData;
+use mavlink::dialects::common::{EXTENDED_SYS_STATE_DATA, LOCAL_POSITION_NED_DATA};
 
 use crate::autopilot::Autopilot;
 use crate::clock::{VehicleClock, host_monotonic_us};
@@ -121,14 +123,19 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
         }
         None => None,
     };
-    let (mut writer, events) =
-        link::open(&settings.mavlink, settings.system_id, settings.component_id)
-            .map_err(io_err(format!("mavlink {}", settings.mavlink)))?;
+    let (mut writer, events) = link::open(
+        &settings.mavlink,
+        settings.system_id,
+        settings.component_id,
+        settings.signing_key.as_ref(),
+    )
+    .map_err(io_err(format!("mavlink {}", settings.mavlink)))?;
     tracing::info!(
-        "companion: autopilot link {} as {}/{}",
+        "companion: autopilot link {} as {}/{}{}",
         settings.mavlink,
         settings.system_id,
-        settings.component_id
+        settings.component_id,
+        if settings.signing_key.is_some() { ", signed" } else { "" }
     );
 
     let start = Instant::now();
@@ -209,18 +216,10 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                 at.is_none_or(|t| now.duration_since(t) > STREAM_REQUEST_PERIOD)
             };
             if stale(autopilot.landed_state.map(|(t, _)| t)) {
-                writer.send(&messages::message_interval(
-                    target,
-                    messages::MSG_ID_EXTENDED_SYS_STATE,
-                    0.5,
-                ));
+                writer.send(&messages::message_interval(target, EXTENDED_SYS_STATE_DATA::ID, 0.5));
             }
             if settings.hold_altitude_m.is_some() && stale(autopilot.altitude_at) {
-                writer.send(&messages::message_interval(
-                    target,
-                    messages::MSG_ID_LOCAL_POSITION_NED,
-                    0.2,
-                ));
+                writer.send(&messages::message_interval(target, LOCAL_POSITION_NED_DATA::ID, 0.2));
             }
             next_stream_request = now + STREAM_REQUEST_PERIOD;
         }

@@ -145,7 +145,7 @@ pub struct Change {
 /// MAV_SEVERITY values used for announcements (lower is more severe).
 pub const SEVERITY_WARNING: u8 = MavSeverity::MAV_SEVERITY_WARNING as u8;
 const SEVERITY_NOTICE: u8 = MavSeverity::MAV_SEVERITY_NOTICE as u8;
-const SEVERITY_INFO: u8 = 6;
+const SEVERITY_INFO: u8 = MavSeverity::MAV_SEVERITY_INFO as u8;
 
 impl Change {
     /// The STATUSTEXT for this change: (MAV_SEVERITY, text of at most 50 characters).

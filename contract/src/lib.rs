@@ -21,6 +21,7 @@ pub mod frames;
 pub mod link;
 pub mod logging;
 pub mod observation;
+pub mod signing_key;
 pub mod stream;
 pub mod wire;
 

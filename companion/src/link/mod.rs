@@ -10,10 +10,14 @@
 //! a write fails or times out or (TCP) the peer stops taking bytes: it shuts the connection down,
 //! the reader thread notices and reconnects, and the next connection gets the writes.
 //!
+//! With a signing key ([`signing`]) every message is signed (MAVLink 2 signing, by the crate) as
+//! it is encoded.
+//!
 //! This file holds the public side (the writer handle, events, counters, [`open`]); `writer.rs` the
 //! writer thread and its queue; `connection.rs` opening, reading and reopening the link.
 
 mod connection;
+pub mod signing;
 mod writer;
 
 use std::fmt;
@@ -26,9 +30,10 @@ use std::time::{Duration, Instant};
 
 use depthnav_contract::link::LinkAddress;
 use mavlink::dialects::common::MavMessage;
-use mavlink::{MavHeader, MavlinkVersion};
+use mavlink::{MavHeader, MavlinkVersion, SigningData};
 
 use connection::{Connection, Opener, read_loop};
+pub use signing::SigningKey;
 use writer::{QUEUE_CAPACITY, Queued, write_loop};
 
 /// What happened to the messages given to [`LinkWriter::send`] (and to the connections).
@@ -109,6 +114,8 @@ pub struct LinkWriter {
     queue: SyncSender<Queued>,
     header: MavHeader,
     counters: Arc<Counters>,
+    /// Signs every message while set (the crate's signing state: key, link id, timestamp).
+    signing: Option<SigningData>,
 }
 
 impl LinkWriter {
@@ -116,7 +123,15 @@ impl LinkWriter {
     /// Never blocks. Whether it is then sent shows in [`Self::stats`].
     pub fn send(&mut self, msg: &MavMessage) -> bool {
         let mut bytes = Vec::with_capacity(280);
-        if mavlink::write_versioned_msg(&mut bytes, MavlinkVersion::V2, self.header, msg).is_err() {
+        let signing = self.signing.as_ref();
+        let written = mavlink::write_versioned_msg_signed(
+            &mut bytes,
+            MavlinkVersion::V2,
+            self.header,
+            msg,
+            signing,
+        );
+        if written.is_err() {
             Counters::bump(&self.counters.write_failures);
             return false;
         }
@@ -170,7 +185,8 @@ pub enum LinkEvent {
     Down(String),
 }
 
-/// Opens the link described by `address` from background threads, as `system_id`/`component_id`.
+/// Opens the link described by `address` from background threads, as `system_id`/`component_id`,
+/// signing every message with `signing` when given.
 ///
 /// Returns at once: the link comes up when it can (a TCP server that is not there yet is retried),
 /// and each state change and message arrives on the receiver.
@@ -178,6 +194,7 @@ pub fn open(
     address: &LinkAddress,
     system_id: u8,
     component_id: u8,
+    signing: Option<&SigningKey>,
 ) -> io::Result<(LinkWriter, Receiver<LinkEvent>)> {
     let slot: Slot = Arc::new(Mutex::new(None));
     let (tx, rx) = mpsc::channel();
@@ -193,7 +210,8 @@ pub fn open(
         .name("mavlink-tx".into())
         .spawn(move || write_loop(queued, slot, writer_counters))?;
     let header = MavHeader { system_id: system_id.into(), component_id, sequence: 0 };
-    Ok((LinkWriter { queue, header, counters }, rx))
+    let signing = signing.map(signing::signer);
+    Ok((LinkWriter { queue, header, counters, signing }, rx))
 }
 
 /// The current connection, installed by the reader thread, written by the writer thread.
@@ -214,7 +232,7 @@ mod tests {
         // Nobody listens on a port just freed: the link stays down, sends return at once.
         let port = TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
         let (mut writer, _events) =
-            open(&LinkAddress::TcpOut(format!("127.0.0.1:{port}")), 1, 191).unwrap();
+            open(&LinkAddress::TcpOut(format!("127.0.0.1:{port}")), 1, 191, None).unwrap();
         let start = Instant::now();
         for _ in 0..1000 {
             writer.send(&crate::messages::heartbeat(true));

@@ -86,9 +86,11 @@ fn main() -> ExitCode {
                 let _ = Cli::command().print_help();
                 return ExitCode::from(2);
             }
-            cli.run
-                .into_config()
-                .and_then(|config| sitl::mavlink::run(config).map_err(|e| e.to_string()))
+            cli.run.load_signing_key().and_then(|key| {
+                let config = cli.run.into_config()?;
+                let shutdown = sitl::mavlink::server::shutdown_signal();
+                sitl::mavlink::server::run_signed(config, key, shutdown).map_err(|e| e.to_string())
+            })
         }
     };
     match result {

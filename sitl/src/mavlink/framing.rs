@@ -7,7 +7,9 @@
 //! message's CRC_EXTRA) and are skipped too, as ArduPilot does.
 //!
 //! Frames stay raw ([`RawFrame`]): the generated decoder drops messages with enum values it does
-//! not know (an unknown `MAV_CMD`, say), and ArduPilot must still answer those.
+//! not know (an unknown `MAV_CMD`, say), and ArduPilot must still answer those. Signatures are
+//! not checked here: [`super::signing`] checks them with the crate, on the crate's raw frame
+//! ([`RawFrame::signed_v2`]).
 
 use mavlink::dialects::ardupilotmega::MavMessage;
 use mavlink::{MAV_STX, MAV_STX_V2, MavlinkVersion, Message, calculate_crc};
@@ -68,6 +70,18 @@ impl RawFrame {
     /// The whole frame as received, start byte to checksum (and signature).
     pub fn bytes(&self) -> &[u8] {
         &self.bytes[..self.len as usize]
+    }
+
+    /// The frame as the crate's raw MAVLink 2 frame if it is signed (what the crate's signature
+    /// check takes, [`super::signing`]); `None` for unsigned and MAVLink 1 frames.
+    pub fn signed_v2(&self) -> Option<mavlink::MAVLinkV2MessageRaw> {
+        let bytes = self.bytes();
+        if self.version != MavlinkVersion::V2 || bytes[2] & IFLAG_SIGNED == 0 {
+            return None;
+        }
+        let mut raw = mavlink::MAVLinkV2MessageRaw::new();
+        raw.as_mut_slice()[..bytes.len()].copy_from_slice(bytes);
+        Some(raw)
     }
 
     /// Decodes the payload with the generated ardupilotmega dialect; `None` when it does not

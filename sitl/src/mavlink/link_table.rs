@@ -3,7 +3,9 @@
 //! per link, from the vehicle's system id (SYSID_THISMAV, [`LinkTable::set_system_id`]); the
 //! caller's `lose` says whether the fault injector loses one (SIM_LINK_LOSS/SIM_LINK_CUT, by the
 //! link's `--mavlink` endpoint). The `SRn_*` rates set so far apply to the links of endpoint n,
-//! open or opened later ([`LinkTable::set_stream_rate`]).
+//! open or opened later ([`LinkTable::set_stream_rate`]). With a signing key
+//! ([`LinkTable::set_signing_key`]) every frame encoded here is signed, each link as its own
+//! link id, and [`LinkTable::verify`] checks what comes in ([`super::signing`]).
 
 use std::collections::BTreeMap;
 
@@ -15,6 +17,7 @@ use super::framing::{RawFrame, Sender};
 use super::outbox::{LinkId, Origin, Payload, vehicle};
 use super::raw;
 use super::routing::Router;
+use super::signing::{LinkSigning, Refusal, RefusalCounts, Signer, SigningKey};
 use super::streams::{StreamGroup, Streams};
 
 /// One link's state.
@@ -31,6 +34,8 @@ struct Link {
     name: String,
     /// Index of its `--mavlink` endpoint (SIM_LINK_MASK).
     endpoint: usize,
+    /// Signs its frames while signing is on.
+    signer: Option<Signer>,
 }
 
 impl Link {
@@ -40,23 +45,34 @@ impl Link {
         payload: &Payload,
         lose: impl FnOnce(usize) -> bool,
     ) -> Option<usize> {
-        encode(&mut self.pending, &mut self.sequence, self.endpoint, sender, payload, lose)
+        let Self { pending, sequence, endpoint, signer, .. } = self;
+        encode(pending, sequence, *endpoint, sender, payload, signer.as_ref(), lose)
     }
 }
 
+/// The signing link id of link `id`: ArduPilot signs with its channel number; ours are counted
+/// from 1 and wrap (timestamps, not link ids, keep a reused id's frames apart).
+fn signing_link_id(id: LinkId) -> u8 {
+    (id % 256) as u8
+}
+
 /// Appends `payload` from `sender` to a link's `pending` bytes with its next `sequence` number;
-/// returns where it starts, or `None` (the frame removed, its sequence number skipped) when
-/// `lose` loses it.
+/// signed by `signer` if given; returns where it starts, or `None` (the frame removed, its
+/// sequence number skipped) when `lose` loses it.
 fn encode(
     pending: &mut Vec<u8>,
     sequence: &mut u8,
     endpoint: usize,
     sender: Sender,
     payload: &Payload,
+    signer: Option<&Signer>,
     lose: impl FnOnce(usize) -> bool,
 ) -> Option<usize> {
     let start = pending.len();
     payload.encode(pending, sender, *sequence);
+    if let Some(signer) = signer {
+        signer.sign_tail(pending, start);
+    }
     *sequence = sequence.wrapping_add(1);
     if lose(endpoint) {
         pending.truncate(start);
@@ -76,6 +92,8 @@ pub struct LinkTable {
     sender: Sender,
     /// The `SRn_*` rates set since boot: (endpoint, group) → Hz.
     stream_rates: BTreeMap<(usize, StreamGroup), f32>,
+    /// The key, the check of incoming frames, the refusals.
+    signing: LinkSigning,
 }
 
 impl Default for LinkTable {
@@ -87,6 +105,7 @@ impl Default for LinkTable {
             forward_to: Vec::new(),
             sender,
             stream_rates: BTreeMap::new(),
+            signing: LinkSigning::default(),
         }
     }
 }
@@ -97,7 +116,40 @@ impl LinkTable {
         println!("sitl: link {id} open: {name}");
         let streams = self.streams_for(endpoint, 0.0);
         let pending = Vec::with_capacity(1024);
-        self.links.insert(id, Link { tx, sequence: 0, streams, pending, name, endpoint });
+        let signer = self.signing.key().map(|key| Signer::new(key, signing_link_id(id)));
+        let link = Link { tx, sequence: 0, streams, pending, name, endpoint, signer };
+        self.links.insert(id, link);
+    }
+
+    /// Signs and checks every link's frames with `key` from now on (`--signing-key`, an accepted
+    /// SETUP_SIGNING); `None` or the all-zero key turn signing off.
+    pub fn set_signing_key(&mut self, key: Option<&SigningKey>) {
+        self.signing.set_key(key);
+        let key = self.signing.key();
+        for (id, link) in &mut self.links {
+            link.signer = key.map(|key| Signer::new(key, signing_link_id(*id)));
+        }
+    }
+
+    /// Whether frames are signed and checked.
+    pub fn signing_on(&self) -> bool {
+        self.signing.key().is_some()
+    }
+
+    /// Whether an incoming frame may be used (always, while signing is off); a refusal is
+    /// counted.
+    pub fn verify(&mut self, frame: &RawFrame) -> Result<(), Refusal> {
+        self.signing.check(frame)
+    }
+
+    /// Frames refused by signing so far.
+    pub fn refused(&self) -> RefusalCounts {
+        self.signing.refused()
+    }
+
+    /// A report of refusals not yet reported, rate-limited on `now_s` ([`LinkSigning::report_due`]).
+    pub fn refusal_report(&mut self, now_s: f64) -> Option<String> {
+        self.signing.report_due(now_s)
     }
 
     /// The streams a link of `endpoint` starts with: the defaults, then its `SRn_*` set so far.
@@ -188,18 +240,20 @@ impl LinkTable {
     ) {
         let sender = self.sender;
         for link in self.links.values_mut() {
-            let Link { streams, pending, sequence, endpoint, .. } = link;
+            let Link { streams, pending, sequence, endpoint, signer, .. } = link;
             streams.due(now_s, |id| {
                 if let Some(msg) = build(id) {
                     let payload = Payload::Message(msg);
-                    encode(pending, sequence, *endpoint, sender, &payload, &mut lose);
+                    let signer = signer.as_ref();
+                    encode(pending, sequence, *endpoint, sender, &payload, signer, &mut lose);
                 }
             });
         }
     }
 
     /// Passes a frame from `from` on to the other links that should see it (a companion's
-    /// STATUSTEXT and HEARTBEAT reach the ground stations), as ArduPilot routes, unchanged.
+    /// STATUSTEXT and HEARTBEAT reach the ground stations), as ArduPilot routes, unchanged (a
+    /// signed frame keeps its sender's signature, as ArduPilot resends it).
     /// `msg` is the frame decoded, if it was.
     pub fn route(
         &mut self,
@@ -327,6 +381,34 @@ mod tests {
         assert_eq!(to_companion.len(), 1, "the ground station's heartbeat");
         t.close(1);
         assert_eq!(t.endpoint(1), None);
+    }
+
+    #[test]
+    fn with_a_key_every_link_signs_as_its_own_link_id() {
+        use crate::mavlink::signing::{SigningKey, Verifier};
+        let (mut t, mut rxs) = table();
+        let key = SigningKey::from_bytes([9; 32]);
+        t.set_signing_key(Some(&key));
+        assert!(t.signing_on());
+        let (tx, mut later) = mpsc::channel(8);
+        t.open(3, tx, "later".into(), 0);
+        t.broadcast(&Payload::Message(heartbeat()), |_| false);
+        t.stream(0.0, |_| Some(heartbeat()), |_| false);
+        t.flush();
+        let mut verifier = Verifier::new(&key);
+        for (link_id, rx) in [(1, &mut rxs[0]), (3, &mut later)] {
+            let got = frames(&rx.try_recv().unwrap());
+            assert!(!got.is_empty());
+            for f in &got {
+                assert_eq!(f.signed_v2().expect("signed").signature_link_id(), link_id);
+                assert_eq!(verifier.check(f), Ok(()));
+            }
+        }
+        t.set_signing_key(None);
+        t.broadcast(&Payload::Message(heartbeat()), |_| false);
+        t.flush();
+        assert!(frames(&rxs[1].try_recv().unwrap()).iter().any(|f| f.signed_v2().is_some()));
+        assert!(frames(&rxs[1].try_recv().unwrap())[0].signed_v2().is_none(), "off again");
     }
 
     #[test]

@@ -14,7 +14,8 @@
 //!   part (`SRn_*`, `SERIALn_*`);
 //!   [`streams`]: per-link rates; [`telemetry`]: messages built from a snapshot;
 //!   [`routing`]: ArduPilot's routing rules; [`faults`]: `SIM_DEPTH_*`/`SIM_LINK_*` injection.
-//! - The wire: [`links`] (TCP/UDP/serial sockets), [`framing`] (MAVLink 1/2 frames), [`raw`]
+//! - The wire: [`links`] (TCP/UDP/serial sockets), [`framing`] (MAVLink 1/2 frames), [`signing`]
+//!   (MAVLink 2 signing: the key, the check of every frame, the refusals), [`raw`]
 //!   (the messages that carry a `MAV_CMD`, read raw), [`tlog`]; the boundary's mappings:
 //!   [`copter`] (modes, severities, landed state), [`mav_frame`] (`MAV_FRAME`), [`geo`]
 //!   (lat/lon ↔ metres).
@@ -40,6 +41,7 @@ pub mod params;
 pub mod raw;
 pub mod routing;
 pub mod server;
+pub mod signing;
 pub mod streams;
 pub mod telemetry;
 pub mod tlog;

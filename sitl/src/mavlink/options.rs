@@ -9,6 +9,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::geo::GeoOrigin;
+use super::signing::SigningKey;
 
 /// How the run mode was asked to run.
 #[derive(Debug, Clone)]
@@ -72,9 +73,22 @@ pub struct RunArgs {
     /// Write no logs.
     #[arg(long)]
     pub no_logs: bool,
+    /// MAVLink 2 signing key file: 32 raw bytes, or a passphrase (hashed with SHA-256, as
+    /// MAVProxy's `signing setup`), readable by its owner only. Every frame in must then be
+    /// signed with it (RADIO_STATUS excepted) and every frame out is.
+    #[arg(long, value_name = "FILE")]
+    pub signing_key: Option<PathBuf>,
 }
 
 impl RunArgs {
+    /// The `--signing-key` file's key, if one was given, or why it gave none (never the key).
+    pub fn load_signing_key(&self) -> Result<Option<SigningKey>, String> {
+        self.signing_key
+            .as_deref()
+            .map(|path| SigningKey::load(path).map_err(|e| e.to_string()))
+            .transpose()
+    }
+
     /// The run configuration, or why these options cannot run.
     pub fn into_config(self) -> Result<RunConfig, String> {
         let map = self

@@ -18,10 +18,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc as std_mpsc;
 use std::time::{Duration, Instant};
 
-use mavlink::dialects::ardupilotmega::MavSeverity;
+use mavlink::MessageData;
+use mavlink::dialects::ardupilotmega::{MavMessage, MavSeverity, SETUP_SIGNING_DATA};
 
 use super::depth_out::DepthOut;
 use super::faults::Faults;
+use super::framing::RawFrame;
 use super::gcs::{self, Context, Followup};
 use super::link_params::LinkParam;
 use super::link_table::LinkTable;
@@ -29,9 +31,10 @@ use super::links::{self, LinkEvent, LinkHub};
 use super::logs::Logs;
 use super::mission::Missions;
 use super::options::RunConfig;
-use super::outbox::{Destination, Origin, Outbox};
+use super::outbox::{Destination, LinkId, Origin, Outbox, addressed_to_us};
 use super::params::{Id, Limits, Params, Startup};
 use super::raw;
+use super::signing::SigningKey;
 use super::telemetry;
 use super::vehicle::{STEP_S, Vehicle};
 use crate::sim::SimConfig;
@@ -61,7 +64,18 @@ pub fn run(
     config: RunConfig,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> Result<(), RunError> {
-    Server::bind(&config)?.run(shutdown);
+    run_signed(config, None, shutdown)
+}
+
+/// As [`run`], signing every link with `key` (`--signing-key`) when given.
+pub fn run_signed(
+    config: RunConfig,
+    key: Option<SigningKey>,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> Result<(), RunError> {
+    let mut server = Server::bind(&config)?;
+    server.set_signing_key(key.as_ref());
+    server.run(shutdown);
     Ok(())
 }
 
@@ -131,36 +145,19 @@ impl Server {
             runtime.spawn(endpoint.run(hub.for_endpoint(i)));
         }
 
-        let sim_config = SimConfig::default();
-        let vehicle = Vehicle::new(Arc::new(world), sim_config.clone(), config);
-        let params = Params::new(&Startup {
-            limits: Limits::of(vehicle.sim.vehicle().gains()),
-            noise: sim_config.noise,
-            camera_rate_hz: sim_config.camera.rate_hz,
-            speedup: config.speedup,
-        });
-        let camera = &sim_config.camera;
-        let depth = DepthOut::new(depth_to, camera.width, camera.height)?;
-        let logs = Logs::create(config.log_dir.as_deref(), vehicle.boot_unix_us(), config.seed)?;
+        let state = VehicleLoop::new(config, Arc::new(world), depth_to, Clock::Wall)?;
         println!("sitl: depth frames to udp {depth_to}");
-        let state = VehicleLoop {
-            faults: Faults::new(config.seed, &params),
-            missions: Missions::new(&config.home),
-            links: LinkTable::default(),
-            outbox: Outbox::default(),
-            pacer: Pacer::new(vehicle.time_s()),
-            vehicle,
-            params,
-            depth,
-            logs,
-            ignored_input: Default::default(),
-        };
         Ok(Self { runtime, events, _hub: hub, local_addrs, state })
     }
 
     /// Each `--mavlink` endpoint's bound address, in order (`None` for tcpout and serial).
     pub fn local_addrs(&self) -> &[Option<SocketAddr>] {
         &self.local_addrs
+    }
+
+    /// Signs and checks every link with `key` (None: signing off, as without `--signing-key`).
+    pub fn set_signing_key(&mut self, key: Option<&SigningKey>) {
+        self.state.set_signing_key(key);
     }
 
     /// Runs the vehicle loop until `shutdown` completes; then flushes the logs.
@@ -177,6 +174,9 @@ impl Server {
         println!("sitl: ready");
         state.pacer = Pacer::new(state.vehicle.time_s());
         state.run(&events, &stop);
+        if state.links.signing_on() || state.links.refused().total() > 0 {
+            println!("sitl: signing: {}", state.links.refused());
+        }
         state.logs.flush();
         runtime.shutdown_timeout(Duration::from_millis(200));
     }
@@ -214,8 +214,20 @@ impl Pacer {
     }
 }
 
-/// The vehicle loop's state, one concern a field.
-struct VehicleLoop {
+/// Which clock the loop's wall-time rules (mission upload timeouts, SIM_LINK_CUT, rate-limited
+/// warnings) read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Clock {
+    /// Wall time since the loop started, as the SITL runs.
+    Wall,
+    /// The vehicle's simulated time: a run of the same inputs is the same run (the fuzz target).
+    Simulated,
+}
+
+/// The vehicle loop's state, one concern a field: everything the SITL does between its sockets.
+/// [`Server`] feeds it the links' events and paces its steps; the fuzz target
+/// (`fuzz-harness/src/mavlink.rs`) drives the same loop with bytes and steps of its own.
+pub struct VehicleLoop {
     vehicle: Vehicle,
     params: Params,
     missions: Missions,
@@ -228,9 +240,70 @@ struct VehicleLoop {
     pacer: Pacer,
     /// When each link was last told its RC input is ignored.
     ignored_input: gcs::manual::IgnoredInput,
+    clock: Clock,
 }
 
 impl VehicleLoop {
+    /// The vehicle on the floor at the map's spawn, no link open; depth frames go to `depth_to`
+    /// (UDP), logs where `config` says.
+    pub fn new(
+        config: &RunConfig,
+        world: Arc<World>,
+        depth_to: SocketAddr,
+        clock: Clock,
+    ) -> Result<Self, RunError> {
+        let sim_config = SimConfig::default();
+        let vehicle = Vehicle::new(world, sim_config.clone(), config);
+        let params = Params::new(&Startup {
+            limits: Limits::of(vehicle.sim.vehicle().gains()),
+            noise: sim_config.noise,
+            camera_rate_hz: sim_config.camera.rate_hz,
+            speedup: config.speedup,
+        });
+        let camera = &sim_config.camera;
+        let depth = DepthOut::new(depth_to, camera.width, camera.height)?;
+        let logs = Logs::create(config.log_dir.as_deref(), vehicle.boot_unix_us(), config.seed)?;
+        Ok(Self {
+            faults: Faults::new(config.seed, &params),
+            missions: Missions::new(&config.home),
+            links: LinkTable::default(),
+            outbox: Outbox::default(),
+            pacer: Pacer::new(vehicle.time_s()),
+            vehicle,
+            params,
+            depth,
+            logs,
+            ignored_input: Default::default(),
+            clock,
+        })
+    }
+
+    /// The vehicle.
+    pub fn vehicle(&self) -> &Vehicle {
+        &self.vehicle
+    }
+
+    /// The parameter table.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// Signs and checks every link with `key` from now on (None or the all-zero key: off).
+    pub fn set_signing_key(&mut self, key: Option<&SigningKey>) {
+        self.links.set_signing_key(key);
+        if self.links.signing_on() {
+            println!("sitl: signing on: every frame in must be signed, every frame out is");
+        }
+    }
+
+    /// Seconds on the loop's [`Clock`].
+    fn wall_s(&self) -> f64 {
+        match self.clock {
+            Clock::Wall => self.pacer.wall_s(),
+            Clock::Simulated => self.vehicle.time_s(),
+        }
+    }
+
     fn speedup(&self) -> f64 {
         self.params.get(Id::SIM_SPEEDUP) as f64
     }
@@ -241,7 +314,7 @@ impl VehicleLoop {
             let now = self.vehicle.time_s();
             if now + STEP_S <= target + 1e-9 {
                 while let Ok(e) = events.try_recv() {
-                    self.on_event(e);
+                    self.handle_event(e);
                 }
                 self.step();
                 // More than a quarter second of wall time behind: this machine cannot keep up.
@@ -251,7 +324,7 @@ impl VehicleLoop {
             } else {
                 let wait_s = ((now + STEP_S - target) / self.speedup()).clamp(0.0, 0.05);
                 match events.recv_timeout(Duration::from_secs_f64(wait_s)) {
-                    Ok(e) => self.on_event(e),
+                    Ok(e) => self.handle_event(e),
                     Err(std_mpsc::RecvTimeoutError::Timeout) => {}
                     Err(std_mpsc::RecvTimeoutError::Disconnected) => break,
                 }
@@ -259,7 +332,8 @@ impl VehicleLoop {
         }
     }
 
-    fn step(&mut self) {
+    /// One 10 ms step: mode machine, setpoint, physics, sensors, depth out, telemetry, logs.
+    pub fn step(&mut self) {
         let settings = self.params.settings();
         if let Some(c) = self.vehicle.step(&settings, self.missions.commands()) {
             self.logs.collision(c.time_s, c.position, self.vehicle.sim.heading());
@@ -267,7 +341,7 @@ impl VehicleLoop {
         let now = self.vehicle.time_s();
         self.depth.step(now, &mut self.vehicle.sim, &self.params, &mut self.faults);
         gcs::report(&mut self.vehicle.autopilot, self.missions.items().len(), &mut self.outbox);
-        let wall = self.pacer.wall_s();
+        let wall = self.wall_s();
         if self.faults.cut_ended(wall)
             && let Ok((index, _)) = self.params.set("SIM_LINK_CUT", 0.0)
             && let Some(value) = gcs::param::value(&self.params, index)
@@ -275,6 +349,9 @@ impl VehicleLoop {
             self.outbox.message(Destination::All, value);
         }
         self.missions.tick(&mut self.outbox, wall);
+        if let Some(text) = self.links.refusal_report(wall) {
+            gcs::status_text(&mut self.outbox, MavSeverity::MAV_SEVERITY_WARNING, &text);
+        }
         self.stream_telemetry(now);
         self.flush_outbox();
         self.links.flush();
@@ -287,39 +364,41 @@ impl VehicleLoop {
     /// Each link's telemetry due now, then the tlog's; the snapshot is taken once, when first
     /// needed.
     fn stream_telemetry(&mut self, now: f64) {
-        let Self { vehicle, params, missions, links, faults, logs, pacer, .. } = self;
+        let wall = self.wall_s();
+        let Self { vehicle, params, missions, links, faults, logs, .. } = self;
         let mut snapshot = None;
         let mut build = |id| {
             let s =
                 snapshot.get_or_insert_with(|| vehicle.snapshot(params, missions.items().len()));
             telemetry::build(id, s)
         };
-        links.stream(now, &mut build, |e| faults.drop_link_frame(e, pacer.wall_s()));
+        links.stream(now, &mut build, |e| faults.drop_link_frame(e, wall));
         logs.streams(now, vehicle.unix_us(), build);
     }
 
     /// Frames every queued reply for its links; directed ones are logged as sent, broadcasts
     /// once.
     fn flush_outbox(&mut self) {
-        let Self { vehicle, links, outbox, faults, logs, pacer, .. } = self;
+        let wall = self.wall_s();
+        let Self { vehicle, links, outbox, faults, logs, .. } = self;
         for reply in outbox.drain() {
             match reply.to {
                 Destination::Link(id) => {
-                    let wall = pacer.wall_s();
                     let lose = |e| faults.drop_link_frame(e, wall);
                     if let Some(bytes) = links.send(id, &reply.payload, lose) {
                         logs.frame(vehicle.unix_us(), bytes);
                     }
                 }
                 Destination::All => {
-                    links.broadcast(&reply.payload, |e| faults.drop_link_frame(e, pacer.wall_s()));
+                    links.broadcast(&reply.payload, |e| faults.drop_link_frame(e, wall));
                     logs.message(vehicle.unix_us(), &reply.payload);
                 }
             }
         }
     }
 
-    fn on_event(&mut self, event: LinkEvent) {
+    /// What a link reported: opened, closed, or a frame, which is routed, handled and answered.
+    pub fn handle_event(&mut self, event: LinkEvent) {
         match event {
             LinkEvent::Opened { id, tx, name, endpoint } => self.links.open(id, tx, name, endpoint),
             LinkEvent::Closed { id } => {
@@ -327,9 +406,24 @@ impl VehicleLoop {
                 self.missions.link_closed(id);
             }
             LinkEvent::Frame { id, frame } => {
-                let wall = self.pacer.wall_s();
+                let wall = self.wall_s();
                 if self.links.endpoint(id).is_some_and(|e| self.faults.drop_link_frame(e, wall)) {
                     return; // SIM_LINK_LOSS/CUT: lost on the way in
+                }
+                if let Err(refusal) = self.links.verify(&frame) {
+                    // Counted and reported (rate-limited) from `step`.
+                    tracing::debug!(
+                        link = id,
+                        ?refusal,
+                        msg_id = frame.message_id,
+                        "sitl: refused"
+                    );
+                    return;
+                }
+                if frame.message_id == SETUP_SIGNING_DATA::ID {
+                    // It carries the key: never logged, routed or handed on.
+                    self.setup_signing(id, &frame);
+                    return;
                 }
                 self.logs.frame(self.vehicle.unix_us(), frame.bytes());
                 let from = Origin {
@@ -339,7 +433,6 @@ impl VehicleLoop {
                 };
                 // Decoded once, for the routing and for us (None: read raw, or unknown here).
                 let msg = if raw::is_raw(frame.message_id) { None } else { frame.decode() };
-                let wall = self.pacer.wall_s();
                 let faults = &mut self.faults;
                 self.links.route(from, &frame, msg.as_ref(), |e| faults.drop_link_frame(e, wall));
                 let mut cx = Context {
@@ -350,7 +443,7 @@ impl VehicleLoop {
                     missions: &mut self.missions,
                     streams: self.links.streams_mut(id),
                     out: &mut self.outbox,
-                    wall_s: self.pacer.wall_s(),
+                    wall_s: wall,
                     ignored_input: &mut self.ignored_input,
                 };
                 let followup = gcs::handle_frame(&mut cx, from, &frame, msg);
@@ -359,6 +452,25 @@ impl VehicleLoop {
                 self.links.flush();
             }
         }
+    }
+
+    /// SETUP_SIGNING that passed the check (any link while signing is off, as ArduPilot):
+    /// its key signs and checks every link from now on; the all-zero key turns signing off.
+    /// Its initial timestamp is not needed: ours is the wall clock, which only moves on.
+    fn setup_signing(&mut self, link: LinkId, frame: &RawFrame) {
+        let Some(MavMessage::SETUP_SIGNING(setup)) = frame.decode() else { return };
+        if !addressed_to_us(self.params.system_id(), setup.target_system, setup.target_component) {
+            return;
+        }
+        self.links.set_signing_key(Some(&SigningKey::from_bytes(setup.secret_key)));
+        let text = if self.links.signing_on() {
+            format!("Signing: key set by link {link}")
+        } else {
+            format!("Signing: off (zero key from link {link})")
+        };
+        gcs::status_text(&mut self.outbox, MavSeverity::MAV_SEVERITY_NOTICE, &text);
+        self.flush_outbox();
+        self.links.flush();
     }
 
     /// What a handler left to the loop.
@@ -378,7 +490,7 @@ impl VehicleLoop {
                 // The PARAM_VALUE goes out from the system id it was asked of.
                 self.flush_outbox();
                 self.apply_link_param(index);
-                self.faults.param_set(&self.params, index, self.pacer.wall_s());
+                self.faults.param_set(&self.params, index, self.wall_s());
             }
             Followup::Reboot => {
                 self.flush_outbox();
