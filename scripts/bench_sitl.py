@@ -4,8 +4,10 @@ a machine keeps up with, so the loop runs flat out), each with a pymavlink groun
 its default telemetry and a UDP socket taking its depth frames, for `--seconds` of wall time.
 
 Prints one row per binary and run: simulated seconds per wall second (each is 100 vehicle steps:
-mode machine, controller, physics, sensors, a depth frame at 15 Hz, telemetry, routing), depth
-frames and telemetry messages received per wall second. Several binaries are measured in turns
+mode machine, controller, physics, sensors, a depth frame at 15 Hz, telemetry, routing), counted
+from the depth frames received (one per 1/15 simulated s, SIM_CAM_RATE's default; telemetry's
+time_boot_ms lags, as pymavlink reads slower than the SITL streams at this rate and the link
+queue drops), depth frames and telemetry messages read per wall second. Several binaries are measured in turns
 (A B A B ...), so a before/after comparison shares the machine's state.
 
     .venv/bin/python scripts/bench_sitl.py [--seconds 10] [--rounds 3] BIN [BIN ...]
@@ -25,6 +27,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 from helpers.sitl import SitlProcess, Vehicle  # noqa: E402
+
+
+CAMERA_HZ = 15.0  # SIM_CAM_RATE's default
 
 
 def measure(binary: Path, seconds: float) -> dict:
@@ -49,8 +54,9 @@ def measure(binary: Path, seconds: float) -> dict:
                 if m is None:
                     continue
                 messages += 1
-                if m.get_type() == "SYSTEM_TIME":
-                    stamp = (now, m.time_boot_ms / 1000.0)
+                boot_ms = getattr(m, "time_boot_ms", None)  # ATTITUDE, LOCAL_POSITION_NED, ...
+                if boot_ms is not None:
+                    stamp = (now, boot_ms / 1000.0)
                     first = first or stamp
                     last = stamp
             gcs.close()
@@ -59,9 +65,9 @@ def measure(binary: Path, seconds: float) -> dict:
             depth.close()
     wall = time.monotonic() - t0
     if first is None or last is None or last[0] <= first[0]:
-        raise RuntimeError(f"{binary}: no SYSTEM_TIME heard")
+        raise RuntimeError(f"{binary}: no message with time_boot_ms heard")
     return {
-        "sim_per_wall": (last[1] - first[1]) / (last[0] - first[0]),
+        "sim_per_wall": frames / wall / CAMERA_HZ,
         "frames_per_s": frames / wall,
         "messages_per_s": messages / wall,
     }
