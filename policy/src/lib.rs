@@ -111,8 +111,17 @@ impl QNetwork {
         check_declared_io(&proto, spec).map_err(|(what, got, expected)| {
             ModelError::WrongInterface { path: path.into(), what, got, expected }
         })?;
-        let parsed =
-            framework.parse(&proto, path.parent().and_then(Path::to_str)).map_err(unreadable)?;
+        // tract-onnx 0.23 panics on some malformed graphs (a node input naming no outlet, found
+        // by the onnx_model fuzz target): a broken file must be an error, never a crash.
+        let model_dir = path.parent().and_then(Path::to_str);
+        let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            framework.parse(&proto, model_dir)
+        }))
+        .map_err(|_| ModelError::Unreadable {
+            path: path.into(),
+            reason: "the ONNX graph is malformed (tract's parser gave up)".into(),
+        })?
+        .map_err(unreadable)?;
         if !parsed.unresolved_inputs.is_empty() {
             return Err(ModelError::Unreadable {
                 path: path.into(),
