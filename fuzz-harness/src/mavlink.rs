@@ -11,7 +11,7 @@ use std::sync::{Arc, OnceLock};
 use sitl::map::Map;
 use sitl::mavlink::framing::FrameReader;
 use sitl::mavlink::geo::GeoOrigin;
-use sitl::mavlink::links::LinkEvent;
+use sitl::mavlink::links::{DEFAULT_MAX_CLIENTS, LinkEvent, Slot};
 use sitl::mavlink::options::{HeadingRule, RunConfig};
 use sitl::mavlink::outbox::LinkId;
 use sitl::mavlink::server::{Clock, VehicleLoop};
@@ -57,6 +57,7 @@ impl Harness {
             depth_out: String::new(),
             home: GeoOrigin::default(),
             log_dir: None,
+            max_clients: DEFAULT_MAX_CLIENTS,
         };
         // Depth frames go to the discard port of loopback: nothing listens, they are dropped.
         let depth_to = "127.0.0.1:9".parse().expect("an address");
@@ -68,7 +69,11 @@ impl Harness {
     }
 
     fn frame(&mut self, frame: sitl::mavlink::framing::RawFrame) {
-        self.state.handle_event(LinkEvent::Frame { id: LINK, frame: Box::new(frame) });
+        self.state.handle_event(LinkEvent::Frame {
+            id: LINK,
+            frame: Box::new(frame),
+            slot: Slot::untracked(),
+        });
         self.drain();
     }
 
@@ -143,10 +148,11 @@ pub fn mavlink_dispatch(data: &[u8]) {
     h.check();
     let mut back = FrameReader::new();
     back.push(&h.sent);
-    let mut frames = 0;
-    while back.next_frame().is_some() {
+    let (mut frames, mut framed_bytes) = (0, 0);
+    while let Some(frame) = back.next_frame() {
         frames += 1;
+        framed_bytes += frame.bytes().len();
     }
-    assert_eq!(back.stats().skipped_bytes, 0, "a reply does not frame");
+    assert_eq!(framed_bytes, h.sent.len(), "a reply does not frame");
     assert!(frames > 0, "the vehicle sent nothing (not even a heartbeat)");
 }

@@ -13,6 +13,7 @@ use mavlink::dialects::ardupilotmega::{
 };
 use sitl::mavlink::framing::{FrameReader, Sender, encode_message};
 use sitl::mavlink::geo::GeoOrigin;
+use sitl::mavlink::links::DEFAULT_MAX_CLIENTS;
 use sitl::mavlink::options::HeadingRule;
 use sitl::mavlink::{RunConfig, Server};
 
@@ -108,6 +109,7 @@ fn serves_on_a_free_port_until_shut_down() {
         depth_out: depth.local_addr().unwrap().to_string(),
         home: GeoOrigin::default(),
         log_dir: Some(dir.join("logs")),
+        max_clients: DEFAULT_MAX_CLIENTS,
     };
     let server = Server::bind(&config).expect("binds");
     let addr = server.local_addrs()[0].expect("a bound tcpin port");
@@ -165,9 +167,84 @@ fn bad_options_are_errors_before_anything_is_bound() {
         depth_out: "127.0.0.1:9".into(),
         home: GeoOrigin::default(),
         log_dir: None,
+        max_clients: DEFAULT_MAX_CLIENTS,
     };
     let err = sitl::mavlink::server::run(config.clone(), async {}).unwrap_err();
     assert!(err.to_string().contains("--speedup"), "{err}");
     let err = Server::bind(&RunConfig { speedup: 1.0, ..config }).err().expect("no map");
     assert!(err.to_string().starts_with("map no/such/map.toml"), "{err}");
+}
+
+/// Whether the vehicle at `addr` sends this client a heartbeat (true) or closes it (false).
+fn served(stream: &TcpStream) -> bool {
+    use std::io::Read;
+    stream.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
+    let mut reader = FrameReader::new();
+    let mut buf = [0u8; 4096];
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline {
+        match (&*stream).read(&mut buf) {
+            Ok(0) => return false,
+            Ok(n) => reader.push(&buf[..n]),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(_) => return false,
+        }
+        if std::iter::from_fn(|| reader.next_frame()).any(|f| f.message_id == 0) {
+            return true;
+        }
+    }
+    panic!("neither served nor closed within 10 s");
+}
+
+#[test]
+fn a_tcpin_endpoint_serves_max_clients_and_refuses_the_next() {
+    let dir = std::env::temp_dir().join(format!("sitl-cap-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let map = dir.join("room.toml");
+    std::fs::write(&map, ROOM).unwrap();
+    let config = RunConfig {
+        map,
+        speedup: 1.0,
+        seed: 0,
+        heading: HeadingRule::MapOrEast,
+        links: vec!["tcpin:127.0.0.1:0".parse().unwrap()],
+        depth_out: "127.0.0.1:9".into(),
+        home: GeoOrigin::default(),
+        log_dir: None,
+        max_clients: 2,
+    };
+    let server = Server::bind(&config).expect("binds");
+    let addr = server.local_addrs()[0].expect("a bound tcpin port");
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    let running = std::thread::spawn(move || {
+        server.run(async {
+            let _ = stopped.await;
+        })
+    });
+
+    let first = TcpStream::connect(addr).unwrap();
+    let second = TcpStream::connect(addr).unwrap();
+    assert!(served(&first) && served(&second), "two clients are served");
+    let third = TcpStream::connect(addr).unwrap();
+    assert!(!served(&third), "the third is closed");
+    // A client leaving frees its place.
+    drop(first);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let next = TcpStream::connect(addr).unwrap();
+        if served(&next) {
+            break;
+        }
+        assert!(Instant::now() < deadline, "the freed place was never given again");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert!(served(&second), "the second client is still served");
+
+    stop.send(()).unwrap();
+    running.join().expect("the loop ends");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,31 +1,36 @@
-//! MAVLink 1/2 frame boundaries on a byte stream, and MAVLink 2 frame encoding.
+//! MAVLink 1/2 frames in (the crate's reader) and MAVLink 2 frames out (our encoder).
 //!
 //! Each link owns a [`FrameReader`]: bytes go in as they arrive (TCP segments, UDP datagrams,
-//! serial reads); whole frames with a valid checksum come out. Garbage and damaged frames are
-//! skipped one byte at a time, so a frame marker inside them cannot hide the next real frame.
-//! Frames whose message id this dialect does not know cannot be checked (the checksum needs the
-//! message's CRC_EXTRA) and are skipped too, as ArduPilot does.
+//! serial reads); whole frames with a valid checksum come out. The framing is the crate's own
+//! incremental reader (`mavlink::MavlinkReader`): garbage and damaged frames are skipped one byte
+//! at a time, so a frame marker inside them cannot hide the next real frame. Frames whose message
+//! id this dialect does not know cannot be checked (the checksum needs the message's CRC_EXTRA) and
+//! are skipped too, as ArduPilot does ([`KnownMessages`]).
 //!
-//! Frames stay raw ([`RawFrame`]): the generated decoder drops messages with enum values it does
-//! not know (an unknown `MAV_CMD`, say), and ArduPilot must still answer those. Signatures are
-//! not checked here: [`super::signing`] checks them with the crate, on the crate's raw frame
-//! ([`RawFrame::signed_v2`]).
+//! Frames stay raw ([`RawFrame`], the crate's raw frame): the generated decoder drops messages
+//! with enum values it does not know (an unknown `MAV_CMD`, say), and ArduPilot must still answer
+//! those. Signatures are not checked here: [`super::signing`] checks them with the crate, on the
+//! crate's raw frame ([`RawFrame::signed_v2`]), so that it can say why a frame was refused.
+
+use std::io::Read;
 
 use mavlink::dialects::ardupilotmega::MavMessage;
-use mavlink::{MAV_STX, MAV_STX_V2, MavlinkVersion, Message, calculate_crc};
+use mavlink::error::{MessageReadError, ParserError};
+use mavlink::{
+    Dialect, MAV_STX_V2, MAVLinkMessageRaw, MAVLinkV1MessageRaw, MAVLinkV2MessageRaw,
+    MavlinkReader, MavlinkVersion, Message, calculate_crc,
+};
 
-/// MAVLink 2 header length after the start byte, bytes.
-const V2_HEADER: usize = 9;
-/// MAVLink 1 header length after the start byte, bytes.
-const V1_HEADER: usize = 5;
-/// Signature trailer of a signed MAVLink 2 frame, bytes.
-const SIGNATURE: usize = 13;
 /// Incompatibility flag: the frame carries a signature.
 const IFLAG_SIGNED: u8 = 0x01;
+/// Incompatibility flag: a 32-bit system id (a proposal ArduPilot does not send; ours are u8).
+const IFLAG_SYSID32: u8 = 0x02;
 /// Largest frame on the wire, bytes (MAVLink 2, full payload, signed).
-pub const MAX_FRAME: usize = 1 + V2_HEADER + 255 + 2 + SIGNATURE;
+pub const MAX_FRAME: usize = mavlink::consts::MAX_FRAME_SIZE;
+/// Read-ahead of a stream link's reader: a TCP segment or serial read of frames, bytes.
+const STREAM_BUFFER: usize = 4096;
 
-/// One checked MAVLink frame, not yet decoded.
+/// One checked MAVLink frame, not yet decoded: the crate's raw frame and its header.
 #[derive(Clone)]
 pub struct RawFrame {
     /// Protocol version of the frame.
@@ -38,10 +43,14 @@ pub struct RawFrame {
     pub component_id: u8,
     /// Message id.
     pub message_id: u32,
-    payload: [u8; 255],
-    payload_len: u8,
-    bytes: [u8; MAX_FRAME],
-    len: u16,
+    raw: Raw,
+}
+
+/// The crate's raw frame of either version (its own enum is not `Clone`).
+#[derive(Clone)]
+enum Raw {
+    V1(MAVLinkV1MessageRaw),
+    V2(MAVLinkV2MessageRaw),
 }
 
 impl std::fmt::Debug for RawFrame {
@@ -51,37 +60,63 @@ impl std::fmt::Debug for RawFrame {
             .field("system_id", &self.system_id)
             .field("component_id", &self.component_id)
             .field("message_id", &self.message_id)
-            .field("payload_len", &self.payload_len)
+            .field("payload_len", &self.payload().len())
             .finish()
     }
 }
 
 impl RawFrame {
+    /// The crate's frame, unless it carries a 32-bit system id (ours are u8, as ArduPilot's).
+    fn from_crate(raw: MAVLinkMessageRaw) -> Option<Self> {
+        if let MAVLinkMessageRaw::V2(v2) = &raw
+            && v2.incompatibility_flags() & IFLAG_SYSID32 != 0
+        {
+            return None;
+        }
+        Some(Self {
+            version: raw.version(),
+            sequence: raw.sequence(),
+            system_id: u8::try_from(raw.system_id()).ok()?,
+            component_id: raw.component_id(),
+            message_id: raw.message_id(),
+            raw: match raw {
+                MAVLinkMessageRaw::V1(v1) => Raw::V1(v1),
+                MAVLinkMessageRaw::V2(v2) => Raw::V2(v2),
+            },
+        })
+    }
+
     /// The payload as sent (MAVLink 2 trims trailing zero bytes).
     pub fn payload(&self) -> &[u8] {
-        &self.payload[..self.payload_len as usize]
+        match &self.raw {
+            Raw::V1(v1) => v1.payload(),
+            Raw::V2(v2) => v2.payload(),
+        }
     }
 
     /// The payload zero-extended to 255 bytes, as the protocol defines a trimmed payload to read.
-    pub fn padded_payload(&self) -> &[u8; 255] {
-        &self.payload
+    pub fn padded_payload(&self) -> [u8; 255] {
+        let mut padded = [0; 255];
+        let payload = self.payload();
+        padded[..payload.len()].copy_from_slice(payload);
+        padded
     }
 
     /// The whole frame as received, start byte to checksum (and signature).
     pub fn bytes(&self) -> &[u8] {
-        &self.bytes[..self.len as usize]
+        match &self.raw {
+            Raw::V1(v1) => v1.raw_bytes(),
+            Raw::V2(v2) => v2.raw_bytes(),
+        }
     }
 
     /// The frame as the crate's raw MAVLink 2 frame if it is signed (what the crate's signature
     /// check takes, [`super::signing`]); `None` for unsigned and MAVLink 1 frames.
-    pub fn signed_v2(&self) -> Option<mavlink::MAVLinkV2MessageRaw> {
-        let bytes = self.bytes();
-        if self.version != MavlinkVersion::V2 || bytes[2] & IFLAG_SIGNED == 0 {
-            return None;
+    pub fn signed_v2(&self) -> Option<&MAVLinkV2MessageRaw> {
+        match &self.raw {
+            Raw::V2(v2) if v2.incompatibility_flags() & IFLAG_SIGNED != 0 => Some(v2),
+            _ => None,
         }
-        let mut raw = mavlink::MAVLinkV2MessageRaw::new();
-        raw.as_mut_slice()[..bytes.len()].copy_from_slice(bytes);
-        Some(raw)
     }
 
     /// Decodes the payload with the generated ardupilotmega dialect; `None` when it does not
@@ -91,20 +126,62 @@ impl RawFrame {
     }
 }
 
-/// Counts of what a [`FrameReader`] threw away, for diagnostics.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct FramingStats {
-    /// Frames with a valid checksum.
-    pub frames: u64,
-    /// Bytes skipped because they did not start a valid frame.
-    pub skipped_bytes: u64,
+/// The ardupilotmega dialect as the reader's checksum table, but only for the ids it knows:
+/// the generated table answers 0 for unknown ids, which would let a frame of an unknown id
+/// with a CRC_EXTRA of 0 through as if it were checked.
+pub struct KnownMessages;
+
+impl Dialect for KnownMessages {
+    type Message = MavMessage;
+    type EncodeError = std::convert::Infallible;
+
+    fn message_id(&self, message: &MavMessage) -> u32 {
+        message.message_id()
+    }
+
+    fn extra_crc(&self, message_id: u32) -> Option<u8> {
+        extra_crc(message_id)
+    }
+
+    fn decode(
+        &self,
+        version: MavlinkVersion,
+        message_id: u32,
+        payload: &[u8],
+    ) -> Result<MavMessage, ParserError> {
+        MavMessage::parse(version, message_id, payload)
+    }
+
+    fn encode(
+        &self,
+        version: MavlinkVersion,
+        message: &MavMessage,
+        payload: &mut [u8],
+    ) -> Result<usize, Self::EncodeError> {
+        Ok(message.ser(version, payload))
+    }
 }
 
-/// Splits a byte stream into checked MAVLink frames.
+/// Bytes pushed by the link, read by the crate's reader; reading past them is the end of what
+/// has arrived so far (the reader keeps a partial frame until more is pushed).
+#[derive(Default)]
+struct Arrived {
+    bytes: Vec<u8>,
+    read: usize,
+}
+
+impl Read for Arrived {
+    fn read(&mut self, out: &mut [u8]) -> std::io::Result<usize> {
+        let n = out.len().min(self.bytes.len() - self.read);
+        out[..n].copy_from_slice(&self.bytes[self.read..self.read + n]);
+        self.read += n;
+        Ok(n)
+    }
+}
+
+/// Splits a byte stream into checked MAVLink frames, with the crate's reader.
 pub struct FrameReader {
-    buf: Vec<u8>,
-    start: usize,
-    stats: FramingStats,
+    reader: MavlinkReader<Arrived>,
 }
 
 impl Default for FrameReader {
@@ -116,113 +193,31 @@ impl Default for FrameReader {
 impl FrameReader {
     /// An empty reader.
     pub fn new() -> Self {
-        Self { buf: Vec::with_capacity(4 * MAX_FRAME), start: 0, stats: FramingStats::default() }
-    }
-
-    /// What the reader has seen so far.
-    pub fn stats(&self) -> FramingStats {
-        self.stats
+        Self { reader: MavlinkReader::with_capacity(STREAM_BUFFER, Arrived::default()) }
     }
 
     /// Appends bytes received from the link.
     pub fn push(&mut self, bytes: &[u8]) {
-        if self.start > 0 && self.start == self.buf.len() {
-            self.buf.clear();
-            self.start = 0;
-        } else if self.start > self.buf.capacity() / 2 {
-            self.buf.drain(..self.start);
-            self.start = 0;
-        }
-        self.buf.extend_from_slice(bytes);
-    }
-
-    /// Drops buffered bytes (a datagram link calls this after each datagram: frames do not span
-    /// datagrams, and a cut one would otherwise swallow the start of the next).
-    pub fn discard_partial(&mut self) {
-        self.stats.skipped_bytes += (self.buf.len() - self.start) as u64;
-        self.buf.clear();
-        self.start = 0;
+        let arrived = self.reader.get_mut();
+        arrived.bytes.drain(..arrived.read);
+        arrived.read = 0;
+        arrived.bytes.extend_from_slice(bytes);
     }
 
     /// The next whole, checked frame; `None` when more bytes are needed.
     pub fn next_frame(&mut self) -> Option<RawFrame> {
         loop {
-            let pending = &self.buf[self.start..];
-            let Some(offset) = pending.iter().position(|&b| b == MAV_STX_V2 || b == MAV_STX) else {
-                self.stats.skipped_bytes += pending.len() as u64;
-                self.start = self.buf.len();
-                return None;
-            };
-            self.stats.skipped_bytes += offset as u64;
-            self.start += offset;
-            match check(&self.buf[self.start..]) {
-                Check::Incomplete => return None,
-                Check::Bad => {
-                    self.stats.skipped_bytes += 1;
-                    self.start += 1;
-                }
-                Check::Frame(frame) => {
-                    self.start += frame.len as usize;
-                    self.stats.frames += 1;
-                    return Some(*frame);
-                }
+            match self.reader.read_any_raw_message_with_dialect(&KnownMessages) {
+                Ok(raw) => match RawFrame::from_crate(raw) {
+                    Some(frame) => return Some(frame),
+                    None => continue,
+                },
+                // The end of what has arrived (the only error reading from memory gives).
+                Err(MessageReadError::Io(_)) => return None,
+                Err(MessageReadError::Parse(_)) => continue,
             }
         }
     }
-}
-
-enum Check {
-    Incomplete,
-    Bad,
-    Frame(Box<RawFrame>),
-}
-
-/// Checks whether `buf` (starting at a frame marker) begins with a valid frame.
-fn check(buf: &[u8]) -> Check {
-    let v2 = buf[0] == MAV_STX_V2;
-    let header = if v2 { V2_HEADER } else { V1_HEADER };
-    if buf.len() < 3 {
-        return Check::Incomplete;
-    }
-    let payload_len = buf[1] as usize;
-    let flags = if v2 { buf[2] } else { 0 };
-    // Unknown incompatibility flags (or a 32-bit system id, which ArduPilot never sends) mean we
-    // cannot read the frame.
-    if v2 && flags & !IFLAG_SIGNED != 0 {
-        return Check::Bad;
-    }
-    let signature = if flags & IFLAG_SIGNED != 0 { SIGNATURE } else { 0 };
-    let len = 1 + header + payload_len + 2 + signature;
-    if buf.len() < len {
-        return Check::Incomplete;
-    }
-    let (sequence, system_id, component_id, message_id) = if v2 {
-        (buf[4], buf[5], buf[6], u32::from_le_bytes([buf[7], buf[8], buf[9], 0]))
-    } else {
-        (buf[2], buf[3], buf[4], buf[5] as u32)
-    };
-    let Some(extra_crc) = extra_crc(message_id) else {
-        return Check::Bad;
-    };
-    let crc_end = 1 + header + payload_len;
-    let got = u16::from_le_bytes([buf[crc_end], buf[crc_end + 1]]);
-    if calculate_crc(&buf[1..crc_end], extra_crc) != got {
-        return Check::Bad;
-    }
-    let mut frame = Box::new(RawFrame {
-        version: if v2 { MavlinkVersion::V2 } else { MavlinkVersion::V1 },
-        sequence,
-        system_id,
-        component_id,
-        message_id,
-        payload: [0; 255],
-        payload_len: payload_len as u8,
-        bytes: [0; MAX_FRAME],
-        len: len as u16,
-    });
-    frame.payload[..payload_len].copy_from_slice(&buf[1 + header..crc_end]);
-    frame.bytes[..len].copy_from_slice(&buf[..len]);
-    Check::Frame(frame)
 }
 
 /// CRC_EXTRA of a message id the dialect knows.
@@ -341,19 +336,36 @@ mod tests {
         }
         assert_eq!(got.len(), 1);
         assert_eq!(got[0].bytes(), &one[..]);
-        assert_eq!(reader.stats().skipped_bytes as usize, stream.len() - one.len());
     }
 
     #[test]
-    fn truncated_frame_waits_then_is_discarded_on_a_datagram() {
+    fn a_32_bit_system_id_is_skipped() {
+        let mut out = Vec::new();
+        encode_message(&mut out, GCS, 1, &heartbeat());
+        let mut wide = out.clone();
+        // The flag, then the three extra system id bytes the proposal puts after the sysid.
+        wide[2] |= IFLAG_SYSID32;
+        wide.splice(6..6, [0, 0, 1]);
+        let end = wide.len() - 2;
+        let crc = calculate_crc(&wide[1..end], MavMessage::extra_crc(0));
+        wide[end..].copy_from_slice(&crc.to_le_bytes());
+        wide.extend_from_slice(&out);
+        let mut reader = FrameReader::new();
+        reader.push(&wide);
+        let frame = reader.next_frame().expect("the ordinary frame");
+        assert_eq!(frame.bytes(), &out[..]);
+        assert!(reader.next_frame().is_none());
+    }
+
+    #[test]
+    fn a_frame_split_across_reads_comes_out_whole() {
         let mut one = Vec::new();
         encode_message(&mut one, GCS, 1, &heartbeat());
         let mut reader = FrameReader::new();
         reader.push(&one[..one.len() - 4]);
         assert!(reader.next_frame().is_none());
-        reader.discard_partial();
-        reader.push(&one);
-        assert!(reader.next_frame().is_some());
+        reader.push(&one[one.len() - 4..]);
+        assert_eq!(reader.next_frame().expect("the frame").bytes(), &one[..]);
         assert!(reader.next_frame().is_none());
     }
 

@@ -16,6 +16,7 @@ use tokio::sync::mpsc;
 use super::framing::{RawFrame, Sender};
 use super::outbox::{LinkId, Origin, Payload, vehicle};
 use super::raw;
+use super::request_limits::RequestLimits;
 use super::routing::Router;
 use super::signing::{LinkSigning, Refusal, RefusalCounts, Signer, SigningKey};
 use super::streams::{StreamGroup, Streams};
@@ -36,6 +37,8 @@ struct Link {
     endpoint: usize,
     /// Signs its frames while signing is on.
     signer: Option<Signer>,
+    /// Its allowance of expensive requests.
+    requests: RequestLimits,
 }
 
 impl Link {
@@ -94,6 +97,8 @@ pub struct LinkTable {
     stream_rates: BTreeMap<(usize, StreamGroup), f32>,
     /// The key, the check of incoming frames, the refusals.
     signing: LinkSigning,
+    /// Requests refused by [`RequestLimits`] on links since closed.
+    closed_requests_refused: u64,
 }
 
 impl Default for LinkTable {
@@ -106,6 +111,7 @@ impl Default for LinkTable {
             sender,
             stream_rates: BTreeMap::new(),
             signing: LinkSigning::default(),
+            closed_requests_refused: 0,
         }
     }
 }
@@ -117,7 +123,9 @@ impl LinkTable {
         let streams = self.streams_for(endpoint, 0.0);
         let pending = Vec::with_capacity(1024);
         let signer = self.signing.key().map(|key| Signer::new(key, signing_link_id(id)));
-        let link = Link { tx, sequence: 0, streams, pending, name, endpoint, signer };
+        // Full allowances: a bucket's clock starts at 0 and only refills up to its burst.
+        let requests = RequestLimits::new(0.0);
+        let link = Link { tx, sequence: 0, streams, pending, name, endpoint, signer, requests };
         self.links.insert(id, link);
     }
 
@@ -186,8 +194,21 @@ impl LinkTable {
     pub fn close(&mut self, id: LinkId) {
         if let Some(l) = self.links.remove(&id) {
             println!("sitl: link {id} closed: {}", l.name);
+            self.closed_requests_refused += l.requests.refused();
         }
         self.router.link_closed(id);
+    }
+
+    /// Whether a request `message_id` from link `id` at `now_s` is within the link's allowance
+    /// ([`RequestLimits`]); a refusal is counted.
+    pub fn allow_request(&mut self, id: LinkId, message_id: u32, now_s: f64) -> bool {
+        self.links.get_mut(&id).is_none_or(|l| l.requests.allow(message_id, now_s))
+    }
+
+    /// Requests refused by the rate limits since boot, on every link.
+    pub fn requests_refused(&self) -> u64 {
+        let open: u64 = self.links.values().map(|l| l.requests.refused()).sum();
+        self.closed_requests_refused + open
     }
 
     /// The `--mavlink` endpoint link `id` belongs to.

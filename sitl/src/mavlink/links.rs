@@ -6,14 +6,23 @@
 //! `udpin` serve a single peer, so the sockets are ours and the crate only frames.
 //!
 //! Links report to the server through a std channel of [`LinkEvent`]s; the server answers on each
-//! link's bounded queue. A queue that is full (a client that stopped reading) drops what does not
-//! fit, as a UART does, rather than stalling the simulation.
+//! link's bounded queue. Both directions are bounded and never block the vehicle loop
+//! (docs/sitl-mavlink.md, "Bounded inputs"):
+//! - **In:** each link may have [`INBOUND_DEPTH`] frames waiting for the vehicle loop ([`Inbound`]);
+//!   a frame beyond that is dropped (the newest, as a full UART drops) and counted, so a flooding
+//!   client loses its own frames and nobody else's. The channel therefore holds at most
+//!   links × [`INBOUND_DEPTH`] frames.
+//! - **Out:** each link's queue holds [`QUEUE_DEPTH`] batches; a client that stopped reading loses
+//!   what does not fit.
+//! - **Peers:** a `tcpin` endpoint serves at most `--max-clients` clients and a `udpin` endpoint as
+//!   many peers; others are refused and logged ([`Refusals`]). A UDP peer counts once it has sent a
+//!   checked MAVLink frame: a stray datagram gets nothing back.
 
 use std::collections::HashMap;
 use std::io;
 use std::net::SocketAddr;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc as std_mpsc;
 use std::time::Duration;
 
@@ -29,6 +38,90 @@ use super::outbox::LinkId;
 pub const QUEUE_DEPTH: usize = 512;
 /// A UDP peer silent this long stops being sent to (it will be re-added when it speaks), s.
 pub const UDP_PEER_TIMEOUT_S: u64 = 30;
+/// Frames one link may have waiting for the vehicle loop before its newest are dropped.
+pub const INBOUND_DEPTH: usize = 256;
+/// TCP clients of one `tcpin` endpoint, and peers of one `udpin` endpoint, served at once unless
+/// `--max-clients` says otherwise (ArduPilot has 8 MAVLink channels on most boards).
+pub const DEFAULT_MAX_CLIENTS: usize = 8;
+/// Refusals and drops are logged at most this often per endpoint or link, s.
+const REPORT_EVERY_S: u64 = 5;
+
+/// One link's share of the channel to the vehicle loop: how many of its frames wait there, and
+/// how many did not fit.
+#[derive(Debug, Default)]
+pub struct Inbound {
+    waiting: AtomicUsize,
+    dropped: AtomicU64,
+}
+
+impl Inbound {
+    /// A place in the share for one more frame, or `None` (counted as dropped) when it is full.
+    fn admit(self: &Arc<Self>) -> Option<Slot> {
+        if self.waiting.fetch_add(1, Ordering::AcqRel) >= INBOUND_DEPTH {
+            self.waiting.fetch_sub(1, Ordering::AcqRel);
+            self.dropped.fetch_add(1, Ordering::Relaxed);
+            return None;
+        }
+        Some(Slot(Some(self.clone())))
+    }
+
+    /// Frames dropped so far because the share was full.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+}
+
+/// A frame's place in its link's [`Inbound`] share, given back when the event carrying it is
+/// dropped: handled, refused or discarded alike.
+#[derive(Debug)]
+pub struct Slot(Option<Arc<Inbound>>);
+
+impl Slot {
+    /// A frame that counts against no share (the fuzz target and tests, which feed the loop
+    /// directly).
+    pub fn untracked() -> Self {
+        Self(None)
+    }
+}
+
+impl Drop for Slot {
+    fn drop(&mut self) {
+        if let Some(inbound) = &self.0 {
+            inbound.waiting.fetch_sub(1, Ordering::AcqRel);
+        }
+    }
+}
+
+/// Counts refusals of one kind and logs them at most every [`REPORT_EVERY_S`]: a connection
+/// flood must not become a log flood.
+struct Refusals {
+    what: String,
+    count: u64,
+    reported: u64,
+    last_report: Option<tokio::time::Instant>,
+}
+
+impl Refusals {
+    fn new(what: String) -> Self {
+        Self { what, count: 0, reported: 0, last_report: None }
+    }
+
+    /// Counts one refusal of `whom`; logs `why` with the count if the last report is old enough.
+    fn refuse(&mut self, whom: &dyn std::fmt::Display, why: &str) {
+        self.count += 1;
+        let now = tokio::time::Instant::now();
+        if self.last_report.is_none_or(|t| now - t >= Duration::from_secs(REPORT_EVERY_S)) {
+            let since = self.count - self.reported;
+            tracing::warn!(
+                "sitl: {}: refused {whom}: {why} ({since} refused since the last report, {} in all)",
+                self.what,
+                self.count
+            );
+            self.reported = self.count;
+            self.last_report = Some(now);
+        }
+    }
+}
 
 /// What links tell the server.
 #[derive(Debug)]
@@ -51,6 +144,8 @@ pub enum LinkEvent {
         id: LinkId,
         /// The frame.
         frame: Box<RawFrame>,
+        /// Its place in the link's share of the channel, given back when the event is dropped.
+        slot: Slot,
     },
     /// The link is gone.
     Closed {
@@ -65,12 +160,14 @@ pub struct LinkHub {
     next_id: Arc<AtomicU64>,
     events: std_mpsc::Sender<LinkEvent>,
     endpoint: usize,
+    /// Clients of a `tcpin` endpoint, peers of a `udpin` one, served at once (`--max-clients`).
+    max_clients: usize,
 }
 
 impl LinkHub {
-    /// A hub reporting to `events`.
-    pub fn new(events: std_mpsc::Sender<LinkEvent>) -> Self {
-        Self { next_id: Arc::new(AtomicU64::new(1)), events, endpoint: 0 }
+    /// A hub reporting to `events`, whose server endpoints serve up to `max_clients` each.
+    pub fn new(events: std_mpsc::Sender<LinkEvent>, max_clients: usize) -> Self {
+        Self { next_id: Arc::new(AtomicU64::new(1)), events, endpoint: 0, max_clients }
     }
 
     /// The hub for the links of the `index`-th endpoint (they report it in [`LinkEvent::Opened`]).
@@ -78,21 +175,61 @@ impl LinkHub {
         Self { endpoint: index, ..self.clone() }
     }
 
-    fn open(&self, name: String) -> (LinkId, mpsc::Receiver<Vec<u8>>) {
+    fn open(&self, name: String) -> (InLink, mpsc::Receiver<Vec<u8>>) {
         let id = self.next_id.fetch_add(1, Ordering::Relaxed);
         let (tx, rx) = mpsc::channel(QUEUE_DEPTH);
-        let _ = self.events.send(LinkEvent::Opened { id, tx, name, endpoint: self.endpoint });
-        (id, rx)
+        let _ = self.events.send(LinkEvent::Opened {
+            id,
+            tx,
+            name: name.clone(),
+            endpoint: self.endpoint,
+        });
+        let link =
+            InLink { id, inbound: Arc::default(), drops: Refusals::new(name), hub: self.clone() };
+        (link, rx)
     }
+}
 
-    fn frames(&self, id: LinkId, reader: &mut FrameReader) {
+/// A link's way in: its frames go to the vehicle loop within its [`Inbound`] share.
+struct InLink {
+    id: LinkId,
+    inbound: Arc<Inbound>,
+    drops: Refusals,
+    hub: LinkHub,
+}
+
+impl InLink {
+    /// Sends every whole frame `reader` holds; those beyond the link's share are dropped.
+    fn frames(&mut self, reader: &mut FrameReader) {
         while let Some(frame) = reader.next_frame() {
-            let _ = self.events.send(LinkEvent::Frame { id, frame: Box::new(frame) });
+            self.send(frame);
         }
     }
 
-    fn close(&self, id: LinkId) {
-        let _ = self.events.send(LinkEvent::Closed { id });
+    fn send(&mut self, frame: RawFrame) {
+        match self.inbound.admit() {
+            Some(slot) => {
+                let event = LinkEvent::Frame { id: self.id, frame: Box::new(frame), slot };
+                let _ = self.hub.events.send(event);
+            }
+            None => {
+                let why = format!("{INBOUND_DEPTH} frames already wait for the vehicle loop");
+                self.drops.refuse(&format_args!("a frame (msg id {})", frame.message_id), &why);
+            }
+        }
+    }
+}
+
+impl Drop for InLink {
+    fn drop(&mut self) {
+        let _ = self.hub.events.send(LinkEvent::Closed { id: self.id });
+        let dropped = self.inbound.dropped();
+        if dropped > 0 {
+            tracing::warn!(
+                "sitl: {}: closed, {dropped} frames in dropped (queue full)",
+                self.drops.what
+            );
+        }
     }
 }
 
@@ -149,22 +286,37 @@ impl Endpoint {
     /// Runs the endpoint until the program ends.
     pub async fn run(self, hub: LinkHub) {
         match self {
-            Endpoint::TcpIn(listener, address) => loop {
-                match listener.accept().await {
-                    Ok((stream, peer)) => {
-                        let _ = stream.set_nodelay(true);
-                        tokio::spawn(run_stream(
-                            stream,
-                            format!("{address} from {peer}"),
-                            hub.clone(),
-                        ));
-                    }
-                    Err(e) => {
-                        tracing::warn!(%address, error = %e, "sitl: accept failed");
-                        tokio::time::sleep(Duration::from_millis(100)).await;
+            Endpoint::TcpIn(listener, address) => {
+                let clients = Arc::new(AtomicUsize::new(0));
+                let mut refusals = Refusals::new(address.to_string());
+                loop {
+                    match listener.accept().await {
+                        Ok((stream, peer)) => {
+                            if clients.load(Ordering::Acquire) >= hub.max_clients {
+                                // Dropping the stream closes it: the client sees the refusal.
+                                let why = format!(
+                                    "{} clients already connected (--max-clients)",
+                                    hub.max_clients
+                                );
+                                refusals.refuse(&peer, &why);
+                                continue;
+                            }
+                            clients.fetch_add(1, Ordering::AcqRel);
+                            let _ = stream.set_nodelay(true);
+                            let (name, hub, clients) =
+                                (format!("{address} from {peer}"), hub.clone(), clients.clone());
+                            tokio::spawn(async move {
+                                run_stream(stream, name, hub).await;
+                                clients.fetch_sub(1, Ordering::AcqRel);
+                            });
+                        }
+                        Err(e) => {
+                            tracing::warn!(%address, error = %e, "sitl: accept failed");
+                            tokio::time::sleep(Duration::from_millis(100)).await;
+                        }
                     }
                 }
-            },
+            }
             Endpoint::TcpOut(address) => loop {
                 match TcpStream::connect(&address).await {
                     Ok(stream) => {
@@ -186,7 +338,7 @@ impl Endpoint {
 
 async fn run_stream(stream: TcpStream, name: String, hub: LinkHub) {
     let (mut read, mut write) = stream.into_split();
-    let (id, mut rx) = hub.open(name);
+    let (mut link, mut rx) = hub.open(name);
     let writer = tokio::spawn(async move {
         while let Some(bytes) = rx.recv().await {
             if write.write_all(&bytes).await.is_err() {
@@ -201,24 +353,30 @@ async fn run_stream(stream: TcpStream, name: String, hub: LinkHub) {
             Ok(0) | Err(_) => break,
             Ok(n) => {
                 reader.push(&buf[..n]);
-                hub.frames(id, &mut reader);
+                link.frames(&mut reader);
             }
         }
     }
     writer.abort();
-    hub.close(id);
 }
 
 struct UdpPeer {
-    id: LinkId,
-    reader: FrameReader,
+    link: InLink,
     last_heard: tokio::time::Instant,
     writer: tokio::task::JoinHandle<()>,
+}
+
+/// The checked frames of one datagram (frames do not span datagrams).
+fn datagram_frames(datagram: &[u8]) -> Vec<RawFrame> {
+    let mut reader = FrameReader::new();
+    reader.push(datagram);
+    std::iter::from_fn(|| reader.next_frame()).collect()
 }
 
 async fn run_udp_in(socket: UdpSocket, address: LinkAddress, hub: LinkHub) {
     let socket = Arc::new(socket);
     let mut peers: HashMap<SocketAddr, UdpPeer> = HashMap::new();
+    let mut refusals = Refusals::new(address.to_string());
     let mut buf = vec![0u8; 65_536];
     loop {
         let (n, from) = match socket.recv_from(&mut buf).await {
@@ -235,30 +393,38 @@ async fn run_udp_in(socket: UdpSocket, address: LinkAddress, hub: LinkHub) {
             let alive = now.duration_since(p.last_heard) < Duration::from_secs(UDP_PEER_TIMEOUT_S);
             if !alive {
                 p.writer.abort();
-                hub.close(p.id);
             }
             alive
         });
+        let frames = datagram_frames(&buf[..n]);
+        if frames.is_empty() {
+            continue; // not MAVLink: no peer, no telemetry for it
+        }
+        if !peers.contains_key(&from) && peers.len() >= hub.max_clients {
+            let why = format!("{} peers already served (--max-clients)", hub.max_clients);
+            refusals.refuse(&from, &why);
+            continue;
+        }
         let peer = peers.entry(from).or_insert_with(|| {
-            let (id, mut rx) = hub.open(format!("{address} from {from}"));
+            let (link, mut rx) = hub.open(format!("{address} from {from}"));
             let socket = socket.clone();
             let writer = tokio::spawn(async move {
                 while let Some(bytes) = rx.recv().await {
                     let _ = socket.send_to(&bytes, from).await;
                 }
             });
-            UdpPeer { id, reader: FrameReader::new(), last_heard: now, writer }
+            UdpPeer { link, last_heard: now, writer }
         });
         peer.last_heard = now;
-        peer.reader.push(&buf[..n]);
-        hub.frames(peer.id, &mut peer.reader);
-        peer.reader.discard_partial();
+        for frame in frames {
+            peer.link.send(frame);
+        }
     }
 }
 
 async fn run_udp_out(socket: UdpSocket, address: String, hub: LinkHub) {
     let socket = Arc::new(socket);
-    let (id, mut rx) = hub.open(format!("udpout:{address}"));
+    let (mut link, mut rx) = hub.open(format!("udpout:{address}"));
     let out = socket.clone();
     tokio::spawn(async move {
         while let Some(bytes) = rx.recv().await {
@@ -266,14 +432,13 @@ async fn run_udp_out(socket: UdpSocket, address: String, hub: LinkHub) {
             let _ = out.send(&bytes).await;
         }
     });
-    let mut reader = FrameReader::new();
     let mut buf = vec![0u8; 65_536];
     loop {
         match socket.recv(&mut buf).await {
             Ok(n) => {
-                reader.push(&buf[..n]);
-                hub.frames(id, &mut reader);
-                reader.discard_partial();
+                for frame in datagram_frames(&buf[..n]) {
+                    link.send(frame);
+                }
             }
             Err(_) => tokio::time::sleep(Duration::from_millis(100)).await,
         }
@@ -282,12 +447,11 @@ async fn run_udp_out(socket: UdpSocket, address: String, hub: LinkHub) {
 
 fn run_serial(port: Box<dyn serialport::SerialPort>, name: String, hub: LinkHub) {
     use std::io::{Read, Write};
-    let (id, mut rx) = hub.open(name.clone());
+    let (mut link, mut rx) = hub.open(name.clone());
     let mut write_port = match port.try_clone() {
         Ok(p) => p,
         Err(e) => {
             tracing::error!(link = %name, error = %e, "sitl: serial port not opened for writing");
-            hub.close(id);
             return;
         }
     };
@@ -306,7 +470,7 @@ fn run_serial(port: Box<dyn serialport::SerialPort>, name: String, hub: LinkHub)
             Ok(0) => std::thread::sleep(Duration::from_millis(5)),
             Ok(n) => {
                 reader.push(&buf[..n]);
-                hub.frames(id, &mut reader);
+                link.frames(&mut reader);
             }
             Err(e)
                 if e.kind() == io::ErrorKind::TimedOut
@@ -317,5 +481,25 @@ fn run_serial(port: Box<dyn serialport::SerialPort>, name: String, hub: LinkHub)
             }
         }
     }
-    hub.close(id);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_link_share_holds_inbound_depth_frames_and_frees_a_place_per_event_dropped() {
+        let inbound = Arc::new(Inbound::default());
+        let mut slots: Vec<Slot> =
+            (0..INBOUND_DEPTH).map(|_| inbound.admit().expect("room")).collect();
+        assert!(inbound.admit().is_none(), "full: the newest is dropped");
+        assert!(inbound.admit().is_none());
+        assert_eq!(inbound.dropped(), 2);
+        slots.pop();
+        slots.push(inbound.admit().expect("the place given back"));
+        assert!(inbound.admit().is_none());
+        assert_eq!(inbound.dropped(), 3);
+        drop(slots);
+        assert!(inbound.admit().is_some(), "empty again");
+    }
 }

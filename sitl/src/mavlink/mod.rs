@@ -13,8 +13,10 @@
 //!   for the autopilot; [`params`]: the parameter table, [`link_params`]: its per-endpoint
 //!   part (`SRn_*`, `SERIALn_*`);
 //!   [`streams`]: per-link rates; [`telemetry`]: messages built from a snapshot;
-//!   [`routing`]: ArduPilot's routing rules; [`faults`]: `SIM_DEPTH_*`/`SIM_LINK_*` injection.
-//! - The wire: [`links`] (TCP/UDP/serial sockets), [`framing`] (MAVLink 1/2 frames), [`signing`]
+//!   [`routing`]: ArduPilot's routing rules; [`faults`]: `SIM_DEPTH_*`/`SIM_LINK_*` injection;
+//!   [`request_limits`]: per-link rate limits on requests with expensive answers.
+//! - The wire: [`links`] (TCP/UDP/serial sockets, bounded both ways, client caps), [`framing`]
+//!   (MAVLink 1/2 frames: the crate's reader, our encoder), [`signing`]
 //!   (MAVLink 2 signing: the key, the check of every frame, the refusals), [`raw`]
 //!   (the messages that carry a `MAV_CMD`, read raw), [`tlog`]; the boundary's mappings:
 //!   [`copter`] (modes, severities, landed state), [`mav_frame`] (`MAV_FRAME`), [`geo`]
@@ -39,6 +41,7 @@ pub mod options;
 pub mod outbox;
 pub mod params;
 pub mod raw;
+pub mod request_limits;
 pub mod routing;
 pub mod server;
 pub mod signing;

@@ -9,6 +9,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::geo::GeoOrigin;
+use super::links::DEFAULT_MAX_CLIENTS;
 use super::signing::SigningKey;
 
 /// How the run mode was asked to run.
@@ -30,6 +31,8 @@ pub struct RunConfig {
     pub home: GeoOrigin,
     /// Directory for the .tlog and trajectory CSV; `None` writes no logs.
     pub log_dir: Option<PathBuf>,
+    /// TCP clients of each `tcpin` endpoint, and peers of each `udpin` one, served at once.
+    pub max_clients: usize,
 }
 
 /// The links ArduPilot SITL serves under sim_vehicle.py: the ground station's TCP port, the
@@ -73,6 +76,10 @@ pub struct RunArgs {
     /// Write no logs.
     #[arg(long)]
     pub no_logs: bool,
+    /// TCP clients of each tcpin endpoint, and peers of each udpin endpoint, served at once;
+    /// more are refused (and logged).
+    #[arg(long, default_value_t = DEFAULT_MAX_CLIENTS, value_name = "N", value_parser = at_least_one)]
+    pub max_clients: usize,
     /// MAVLink 2 signing key file: 32 raw bytes, or a passphrase (hashed with SHA-256, as
     /// MAVProxy's `signing setup`), readable by its owner only. Every frame in must then be
     /// signed with it (RADIO_STATUS excepted) and every frame out is.
@@ -112,7 +119,16 @@ impl RunArgs {
             depth_out: self.depth_out,
             home: self.home,
             log_dir: (!self.no_logs).then_some(self.log_dir),
+            max_clients: self.max_clients,
         })
+    }
+}
+
+/// A count of 1 or more.
+fn at_least_one(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!("expected a whole number of at least 1, got \"{text}\"")),
     }
 }
 

@@ -74,7 +74,7 @@ pub struct CommandRequest {
 impl CommandRequest {
     /// Reads a COMMAND_LONG or COMMAND_INT frame; `None` for any other message.
     pub fn from_frame(frame: &RawFrame) -> Option<Self> {
-        let p = frame.padded_payload();
+        let p = &frame.padded_payload();
         match frame.message_id {
             COMMAND_LONG_DATA::ID => Some(Self {
                 params: [f32_at(p, 0), f32_at(p, 4), f32_at(p, 8), f32_at(p, 12)],
@@ -163,7 +163,7 @@ pub struct MissionItem {
 impl MissionItem {
     /// Reads a MISSION_ITEM_INT or MISSION_ITEM (float x/y converted to the integer form).
     pub fn from_frame(frame: &RawFrame) -> Option<Self> {
-        let p = frame.padded_payload();
+        let p = &frame.padded_payload();
         let (x, y) = match frame.message_id {
             MISSION_ITEM_INT_DATA::ID => (i32_at(p, 16), i32_at(p, 20)),
             MISSION_ITEM_DATA::ID => {

@@ -130,7 +130,7 @@ impl Server {
         let runtime =
             tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
         let (events_tx, events) = std_mpsc::channel();
-        let hub = LinkHub::new(events_tx);
+        let hub = LinkHub::new(events_tx, config.max_clients);
         let mut endpoints = Vec::new();
         for address in &config.links {
             let endpoint = runtime.block_on(links::open(address))?;
@@ -176,6 +176,10 @@ impl Server {
         state.run(&events, &stop);
         if state.links.signing_on() || state.links.refused().total() > 0 {
             println!("sitl: signing: {}", state.links.refused());
+        }
+        let rate_limited = state.links.requests_refused();
+        if rate_limited > 0 {
+            println!("sitl: {rate_limited} requests refused by the per-link rate limits");
         }
         state.logs.flush();
         runtime.shutdown_timeout(Duration::from_millis(200));
@@ -405,7 +409,7 @@ impl VehicleLoop {
                 self.links.close(id);
                 self.missions.link_closed(id);
             }
-            LinkEvent::Frame { id, frame } => {
+            LinkEvent::Frame { id, frame, .. } => {
                 let wall = self.wall_s();
                 if self.links.endpoint(id).is_some_and(|e| self.faults.drop_link_frame(e, wall)) {
                     return; // SIM_LINK_LOSS/CUT: lost on the way in
@@ -426,6 +430,11 @@ impl VehicleLoop {
                     return;
                 }
                 self.logs.frame(self.vehicle.unix_us(), frame.bytes());
+                if !self.links.allow_request(id, frame.message_id, wall) {
+                    // Counted; printed when the SITL exits.
+                    tracing::debug!(link = id, msg_id = frame.message_id, "sitl: rate-limited");
+                    return;
+                }
                 let from = Origin {
                     link: id,
                     system_id: frame.system_id,

@@ -127,7 +127,7 @@ impl Verifier {
             return Err(Refusal::Unsigned);
         };
         let stream = (raw.signature_link_id(), raw.system_id(), raw.component_id());
-        if self.state.verify_signature(&raw) {
+        if self.state.verify_signature(raw) {
             self.streams.insert(stream);
             return Ok(());
         }
@@ -325,7 +325,7 @@ mod tests {
         let mut v = Verifier::new(&key(1));
         let gcs = gcs_signer(&key(1));
         // A frame signed now, then its timestamp set 61 s back (in 10 µs units) and re-signed.
-        let mut raw = frame(&wire(&arm(), Some(&gcs))).signed_v2().unwrap();
+        let mut raw = *frame(&wire(&arm(), Some(&gcs))).signed_v2().unwrap();
         let old = raw.signature_timestamp() - 61 * 100_000;
         raw.signature_timestamp_bytes_mut().copy_from_slice(&old.to_le_bytes()[..6]);
         let mut sig = [0u8; SIGNATURE_VALUE_SIZE];
@@ -360,7 +360,7 @@ mod tests {
         assert!(matches!(f.decode(), Some(MavMessage::COMMAND_LONG(_))));
         let raw = f.signed_v2().expect("signed");
         assert_eq!(raw.signature_link_id(), 5);
-        assert!(SigningData::from_config(config(&key(3), 0, false)).verify_signature(&raw));
+        assert!(SigningData::from_config(config(&key(3), 0, false)).verify_signature(raw));
         assert_eq!(Verifier::new(&key(3)).check(&f), Ok(()));
         // Signed twice is signed once.
         let before = out.clone();
