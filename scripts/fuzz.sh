@@ -22,7 +22,7 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
 
-all_targets=(depth_wire map_toml companion_config train_config onnx_model mavlink_dispatch)
+all_targets=(depth_wire map_toml companion_config train_config onnx_model mavlink_dispatch mavlink_dispatch_signed)
 seconds=30 runs="" record="" reproduce="" targets=()
 while (($#)); do
     case "$1" in

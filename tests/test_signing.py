@@ -15,6 +15,7 @@
 """
 
 import hashlib
+import math
 import re
 import subprocess
 import sys
@@ -285,6 +286,32 @@ def test_the_companion_and_the_sitl_fly_250_policy_steps_signed(sitl_bin, compan
     line = [line for line in rig.sitl.lines if line.startswith("sitl: signing:")][-1]
     assert line.startswith("sitl: signing: 0 refused"), line
     assert PASSPHRASE not in "\n".join(rig.companion.lines)
+
+
+def test_the_companion_with_a_key_refuses_an_autopilot_that_does_not_sign(sitl_bin, companion_bin, tmp_path,
+                                                                          key_file):
+    """A spoofed or unconfigured autopilot link: the SITL has no key, so nothing it sends is signed.
+    The companion drops every frame, so it never hears a heartbeat or GUIDED, and never flies."""
+    model = ROOT / "models/d3qn.onnx"
+    if not model.exists():
+        pytest.skip("models/d3qn.onnx is not shipped")
+    rig = fly.Rig(tmp_path, sitl_bin, companion_bin, model, ROOT / "maps/map_a.toml", speedup=4.0, max_steps=250,
+                  companion_extra=["--signing-key-file", str(key_file)])
+    try:
+        rig.pilot.takeoff(1.5)
+        rig.pilot.run_for(1.0)
+        start = rig.pilot.position
+        rig.pilot.run_for(24.0)  # the companion would have flown ~100 steps
+        end = rig.pilot.position
+        moved = math.hypot(end.x - start.x, end.y - start.y)
+        decided = rig.decisions()
+    finally:
+        rig.close()
+    time.sleep(0.2)
+    said = "\n".join(rig.companion.lines)
+    assert "frames from the link refused" in said, said[-2000:]
+    assert moved < 0.3, f"the vehicle moved {moved:.2f} m on the companion's unsigned link"
+    assert not decided, decided[:3]
 
 
 def test_the_companion_refuses_a_key_file_others_may_read(companion_bin, tmp_path, key_file):

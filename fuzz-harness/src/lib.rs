@@ -25,6 +25,7 @@ pub const TARGETS: &[(&str, Target)] = &[
     ("train_config", configs::train_config),
     ("onnx_model", onnx::onnx_model),
     ("mavlink_dispatch", mavlink::mavlink_dispatch),
+    ("mavlink_dispatch_signed", mavlink::mavlink_dispatch_signed),
 ];
 
 /// The target called `name`.

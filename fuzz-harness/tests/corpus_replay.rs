@@ -74,3 +74,8 @@ fn onnx_model() {
 fn mavlink_dispatch() {
     replay("mavlink_dispatch");
 }
+
+#[test]
+fn mavlink_dispatch_signed() {
+    replay("mavlink_dispatch_signed");
+}

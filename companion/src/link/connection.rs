@@ -3,7 +3,7 @@
 
 use std::io::{self, ErrorKind, Read, Write};
 use std::net::{Shutdown, TcpStream, ToSocketAddrs, UdpSocket};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::Sender;
 use std::sync::{Arc, Mutex};
 use std::thread;
@@ -11,6 +11,8 @@ use std::time::Duration;
 
 use depthnav_contract::link::LinkAddress;
 use mavlink::dialects::common::MavMessage;
+use mavlink::error::MessageReadError;
+use mavlink::{MavHeader, Message, SigningData};
 
 use super::{LinkEvent, Slot, lock};
 
@@ -157,7 +159,15 @@ impl Opener {
     }
 }
 
-pub(super) fn read_loop(opener: Opener, slot: Slot, tx: Sender<LinkEvent>) {
+/// Reads the link, reopening it when it goes down. With `verifier` (a signing key) only frames
+/// whose signature it accepts are handed on; the others are counted in `refused`.
+pub(super) fn read_loop(
+    opener: Opener,
+    slot: Slot,
+    tx: Sender<LinkEvent>,
+    verifier: Option<SigningData>,
+    refused: Arc<AtomicU64>,
+) {
     let mut last_error = String::new();
     loop {
         let (reader, wire, name) = match opener.open() {
@@ -188,12 +198,13 @@ pub(super) fn read_loop(opener: Opener, slot: Slot, tx: Sender<LinkEvent>) {
             if conn.is_broken() {
                 break lock(&conn.why).clone();
             }
-            match mav.read_any_message::<MavMessage>() {
-                Ok((header, msg)) => {
+            match read_checked(&mut mav, verifier.as_ref(), &refused) {
+                Ok(Some((header, msg))) => {
                     if tx.send(LinkEvent::Message(header, Box::new(msg))).is_err() {
                         return;
                     }
                 }
+                Ok(None) => {}
                 Err(mavlink::error::MessageReadError::Io(e))
                     if matches!(
                         e.kind(),
@@ -216,6 +227,35 @@ pub(super) fn read_loop(opener: Opener, slot: Slot, tx: Sender<LinkEvent>) {
 
 /// serialport reports a read timeout as an error; an empty pty read (other end not open yet) is not
 /// the end of the link either.
+/// The next message; `Ok(None)` when a frame was refused by `verifier` (counted in `refused`).
+fn read_checked<R: Read>(
+    mav: &mut mavlink::MavlinkReader<R>,
+    verifier: Option<&SigningData>,
+    refused: &AtomicU64,
+) -> Result<Option<(MavHeader, MavMessage)>, MessageReadError> {
+    let Some(verifier) = verifier else {
+        return mav.read_any_message::<MavMessage>().map(Some);
+    };
+    let raw = mav.read_any_raw_message::<MavMessage>()?;
+    if !super::signing::accepts(verifier, &raw) {
+        let n = refused.fetch_add(1, Ordering::Relaxed) + 1;
+        if n == 1 || n.is_multiple_of(1000) {
+            tracing::warn!(
+                "companion: {n} frames from the link refused: unsigned, not signed with \
+                 signing_key_file's key, or replayed"
+            );
+        }
+        return Ok(None);
+    }
+    let header = MavHeader {
+        system_id: raw.system_id(),
+        component_id: raw.component_id(),
+        sequence: raw.sequence(),
+    };
+    let msg = MavMessage::parse(raw.version(), raw.message_id(), raw.payload())?;
+    Ok(Some((header, msg)))
+}
+
 struct SerialReader(Box<dyn serialport::SerialPort>);
 
 impl Read for SerialReader {

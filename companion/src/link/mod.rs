@@ -11,7 +11,8 @@
 //! the reader thread notices and reconnects, and the next connection gets the writes.
 //!
 //! With a signing key ([`signing`]) every message is signed (MAVLink 2 signing, by the crate) as
-//! it is encoded.
+//! it is encoded, and every frame read must be signed with the same key: unsigned, badly signed
+//! and replayed frames are dropped and counted ([`LinkStats::refused_signature`]).
 //!
 //! This file holds the public side (the writer handle, events, counters, [`open`]); `writer.rs` the
 //! writer thread and its queue; `connection.rs` opening, reading and reopening the link.
@@ -52,6 +53,8 @@ pub struct LinkStats {
     /// Connections given up by the writer (write failure or timeout, or a TCP peer that stopped
     /// reading); each is reopened by the reader thread.
     pub broken_connections: u64,
+    /// Frames read and dropped with a signing key: unsigned, badly signed or replayed.
+    pub refused_signature: u64,
 }
 
 impl LinkStats {
@@ -65,14 +68,15 @@ impl fmt::Display for LinkStats {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "sent {}, not sent {} (queue full {}, stale {}, link down {}, write failed {}), {} connections broken",
+            "sent {}, not sent {} (queue full {}, stale {}, link down {}, write failed {}), {} connections broken, {} frames in refused (signature)",
             self.sent,
             self.not_sent(),
             self.dropped_queue_full,
             self.dropped_stale,
             self.dropped_link_down,
             self.write_failures,
-            self.broken_connections
+            self.broken_connections,
+            self.refused_signature
         )
     }
 }
@@ -86,6 +90,8 @@ struct Counters {
     dropped_link_down: AtomicU64,
     write_failures: AtomicU64,
     broken_connections: AtomicU64,
+    /// Shared with the reader thread.
+    refused_signature: Arc<AtomicU64>,
     /// Messages put in the queue, and those the writer thread has finished with (either way).
     queued: AtomicU64,
     done: AtomicU64,
@@ -105,6 +111,7 @@ impl Counters {
             dropped_link_down: get(&self.dropped_link_down),
             write_failures: get(&self.write_failures),
             broken_connections: get(&self.broken_connections),
+            refused_signature: get(&self.refused_signature),
         }
     }
 }
@@ -186,7 +193,7 @@ pub enum LinkEvent {
 }
 
 /// Opens the link described by `address` from background threads, as `system_id`/`component_id`,
-/// signing every message with `signing` when given.
+/// signing every message with `signing` when given, and then reading only frames signed with it.
 ///
 /// Returns at once: the link comes up when it can (a TCP server that is not there yet is retried),
 /// and each state change and message arrives on the receiver.
@@ -202,9 +209,10 @@ pub fn open(
     let counters = Arc::new(Counters::default());
     let opener = Opener::new(address)?;
     let reader_slot = Arc::clone(&slot);
+    let (verifier, refused) = (signing.map(signing::verifier), counters.refused_signature.clone());
     thread::Builder::new()
         .name("mavlink-rx".into())
-        .spawn(move || read_loop(opener, reader_slot, tx))?;
+        .spawn(move || read_loop(opener, reader_slot, tx, verifier, refused))?;
     let writer_counters = Arc::clone(&counters);
     thread::Builder::new()
         .name("mavlink-tx".into())

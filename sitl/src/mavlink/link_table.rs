@@ -97,8 +97,9 @@ pub struct LinkTable {
     stream_rates: BTreeMap<(usize, StreamGroup), f32>,
     /// The key, the check of incoming frames, the refusals.
     signing: LinkSigning,
-    /// Requests refused by [`RequestLimits`] on links since closed.
+    /// Requests refused and frames not forwarded by [`RequestLimits`] on links since closed.
     closed_requests_refused: u64,
+    closed_not_forwarded: u64,
 }
 
 impl Default for LinkTable {
@@ -112,6 +113,7 @@ impl Default for LinkTable {
             stream_rates: BTreeMap::new(),
             signing: LinkSigning::default(),
             closed_requests_refused: 0,
+            closed_not_forwarded: 0,
         }
     }
 }
@@ -195,6 +197,7 @@ impl LinkTable {
         if let Some(l) = self.links.remove(&id) {
             println!("sitl: link {id} closed: {}", l.name);
             self.closed_requests_refused += l.requests.refused();
+            self.closed_not_forwarded += l.requests.not_forwarded();
         }
         self.router.link_closed(id);
     }
@@ -205,10 +208,12 @@ impl LinkTable {
         self.links.get_mut(&id).is_none_or(|l| l.requests.allow(message_id, now_s))
     }
 
-    /// Requests refused by the rate limits since boot, on every link.
-    pub fn requests_refused(&self) -> u64 {
-        let open: u64 = self.links.values().map(|l| l.requests.refused()).sum();
-        self.closed_requests_refused + open
+    /// Requests refused and frames not forwarded by the rate limits since boot, on every link.
+    pub fn rate_limited(&self) -> (u64, u64) {
+        let open = self.links.values().map(|l| (l.requests.refused(), l.requests.not_forwarded()));
+        open.fold((self.closed_requests_refused, self.closed_not_forwarded), |(r, f), (a, b)| {
+            (r + a, f + b)
+        })
     }
 
     /// The `--mavlink` endpoint link `id` belongs to.
@@ -274,13 +279,15 @@ impl LinkTable {
 
     /// Passes a frame from `from` on to the other links that should see it (a companion's
     /// STATUSTEXT and HEARTBEAT reach the ground stations), as ArduPilot routes, unchanged (a
-    /// signed frame keeps its sender's signature, as ArduPilot resends it).
+    /// signed frame keeps its sender's signature, as ArduPilot resends it), within the sending
+    /// link's forwarding allowance at `now_s` ([`RequestLimits::allow_forward`]).
     /// `msg` is the frame decoded, if it was.
     pub fn route(
         &mut self,
         from: Origin,
         frame: &RawFrame,
         msg: Option<&MavMessage>,
+        now_s: f64,
         mut lose: impl FnMut(usize) -> bool,
     ) {
         self.router.learn(from.link, from.system_id, from.component_id);
@@ -292,6 +299,12 @@ impl LinkTable {
             self.links.keys().copied(),
             &mut self.forward_to,
         );
+        if !self.forward_to.is_empty()
+            && let Some(source) = self.links.get_mut(&from.link)
+            && !source.requests.allow_forward(now_s)
+        {
+            return;
+        }
         for id in &self.forward_to {
             if let Some(link) = self.links.get_mut(id)
                 && !lose(link.endpoint)
@@ -388,12 +401,12 @@ mod tests {
         let mut bytes = Vec::new();
         encode_message(&mut bytes, Sender { system_id: 255, component_id: 190 }, 0, &heartbeat());
         let hb = frames(&bytes).remove(0);
-        t.route(gcs, &hb, Some(&heartbeat()), |_| false);
+        t.route(gcs, &hb, Some(&heartbeat()), 0.0, |_| false);
         let text = MavMessage::STATUSTEXT(STATUSTEXT_DATA::DEFAULT);
         let mut bytes = Vec::new();
         encode_message(&mut bytes, Sender { system_id: 1, component_id: 191 }, 0, &text);
         let st = frames(&bytes).remove(0);
-        t.route(companion, &st, Some(&text), |_| false);
+        t.route(companion, &st, Some(&text), 0.0, |_| false);
         t.flush();
         let to_gcs = frames(&rxs[0].try_recv().unwrap());
         assert_eq!(to_gcs.len(), 1);

@@ -4,6 +4,11 @@
 //! once per connection and retry after a second or more (MAVProxy, QGroundControl, MAVSDK), so a
 //! small burst and a slow refill never touch them; a flood is answered at the refill rate.
 //!
+//! Forwarding is limited the same way: a frame from one link that routing passes on to the others
+//! ([`super::routing`]) is copied to every other link, so a flood of broadcast frames (a
+//! HEARTBEAT storm from a broken client) would reach every ground station and the companion too.
+//! Each link may have [`FORWARD`] of its frames forwarded; the vehicle still handles the rest.
+//!
 //! The clock is the vehicle loop's ([`super::server::Clock`]): wall time in the SITL, simulated
 //! time in the fuzz target.
 
@@ -29,6 +34,10 @@ pub const LIMITS: [Limit; 2] = [
     // Each answer is one MISSION_COUNT, but it restarts the link's download.
     Limit { message_id: MISSION_REQUEST_LIST_DATA::ID, burst: 10.0, per_s: 5.0 },
 ];
+
+/// Frames of one link forwarded to the others (a companion's HEARTBEAT and STATUSTEXT, a ground
+/// station's messages for the companion: tens a second).
+pub const FORWARD: Limit = Limit { message_id: u32::MAX, burst: 1000.0, per_s: 1000.0 };
 
 /// A token bucket: `burst` tokens, refilled at `per_s`; a request takes one.
 #[derive(Debug, Clone)]
@@ -62,12 +71,32 @@ impl Bucket {
 pub struct RequestLimits {
     buckets: Vec<Bucket>,
     refused: u64,
+    forward: Bucket,
+    not_forwarded: u64,
 }
 
 impl RequestLimits {
     /// Full allowances, as of `now_s`.
     pub fn new(now_s: f64) -> Self {
-        Self { buckets: LIMITS.iter().map(|l| Bucket::new(*l, now_s)).collect(), refused: 0 }
+        Self {
+            buckets: LIMITS.iter().map(|l| Bucket::new(*l, now_s)).collect(),
+            refused: 0,
+            forward: Bucket::new(FORWARD, now_s),
+            not_forwarded: 0,
+        }
+    }
+
+    /// Whether a frame of this link that routing would pass on at `now_s` is forwarded; one that
+    /// is not is counted.
+    pub fn allow_forward(&mut self, now_s: f64) -> bool {
+        let allowed = self.forward.take(now_s);
+        self.not_forwarded += u64::from(!allowed);
+        allowed
+    }
+
+    /// Frames not forwarded so far.
+    pub fn not_forwarded(&self) -> u64 {
+        self.not_forwarded
     }
 
     /// Whether a message `message_id` arriving at `now_s` is answered; unlimited messages always
@@ -118,6 +147,16 @@ mod tests {
         let missions = MISSION_REQUEST_LIST_DATA::ID;
         assert_eq!((0..100).filter(|_| limits.allow(missions, 1000.0)).count(), 10);
         assert!((0..1000).all(|_| limits.allow(HEARTBEAT_DATA::ID, 1000.0)), "not limited");
+    }
+
+    #[test]
+    fn forwarding_is_limited_per_link_apart_from_requests() {
+        let mut limits = RequestLimits::new(0.0);
+        let forwarded = (0..5000).filter(|i| limits.allow_forward(*i as f64 * 1e-4)).count();
+        // 1000 at once, then 1000 a second over the 0.5 s: 1500 of the 5000.
+        assert!((1499..=1501).contains(&forwarded), "{forwarded}");
+        assert_eq!(limits.not_forwarded(), 5000 - forwarded as u64);
+        assert!(limits.allow(PARAMS, 0.5), "requests have their own allowance");
     }
 
     #[test]

@@ -177,9 +177,12 @@ impl Server {
         if state.links.signing_on() || state.links.refused().total() > 0 {
             println!("sitl: signing: {}", state.links.refused());
         }
-        let rate_limited = state.links.requests_refused();
-        if rate_limited > 0 {
-            println!("sitl: {rate_limited} requests refused by the per-link rate limits");
+        let (refused, not_forwarded) = state.links.rate_limited();
+        if refused + not_forwarded > 0 {
+            println!(
+                "sitl: per-link rate limits: {refused} requests refused, {not_forwarded} frames \
+                 not forwarded"
+            );
         }
         state.logs.flush();
         runtime.shutdown_timeout(Duration::from_millis(200));
@@ -443,7 +446,8 @@ impl VehicleLoop {
                 // Decoded once, for the routing and for us (None: read raw, or unknown here).
                 let msg = if raw::is_raw(frame.message_id) { None } else { frame.decode() };
                 let faults = &mut self.faults;
-                self.links.route(from, &frame, msg.as_ref(), |e| faults.drop_link_frame(e, wall));
+                self.links
+                    .route(from, &frame, msg.as_ref(), wall, |e| faults.drop_link_frame(e, wall));
                 let mut cx = Context {
                     view: self.vehicle.view(),
                     geo: self.vehicle.geo,
