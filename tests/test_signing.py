@@ -22,7 +22,6 @@ import sys
 import time
 from pathlib import Path
 
-import pexpect
 import pytest
 
 from helpers.mavproxy import MavProxy
@@ -227,26 +226,22 @@ def test_setup_signing_turns_signing_on_and_the_key_is_never_logged(sitl_bin, tm
 
 def test_mavproxy_signing_setup_connects_and_commands(sitl_bin, tmp_path):
     proc = SitlProcess.start(sitl_bin, tmp_path)
-    proxy = MavProxy(proc.tcp_port, tmp_path)
-    child = proxy.child
     try:
-        child.expect("Detected vehicle 1:1")
-        child.expect("STABILIZE>")
-        child.sendline(f"signing setup {PASSPHRASE}")
-        child.expect("Sent secret_key")
-        child.expect("Signing: key set by link")
-        child.sendline("mode guided")
-        child.expect("DO_SET_MODE: ACCEPTED")
-        child.expect("GUIDED>")
-        child.sendline("arm throttle")
-        child.expect("COMPONENT_ARM_DISARM: ACCEPTED")
-        child.expect("ARMED")  # from the (signed) heartbeat
-        child.sendline("disarm")
-        child.expect("DISARMED")
-    except pexpect.TIMEOUT:
-        pytest.fail("MAVProxy never showed it; its output:\n" + proxy.output())
+        with MavProxy(proc.tcp_port, tmp_path) as child:
+            child.expect("Detected vehicle 1:1")
+            child.expect("STABILIZE>")
+            child.sendline(f"signing setup {PASSPHRASE}")
+            child.expect("Sent secret_key")
+            child.expect("Signing: key set by link")
+            child.sendline("mode guided")
+            child.expect("DO_SET_MODE: ACCEPTED")
+            child.expect("GUIDED>")
+            child.sendline("arm throttle")
+            child.expect("COMPONENT_ARM_DISARM: ACCEPTED")
+            child.expect("ARMED")  # from the (signed) heartbeat
+            child.sendline("disarm")
+            child.expect("DISARMED")
     finally:
-        proxy.close()
         proc.stop()
     time.sleep(0.2)
     assert any(line.startswith("sitl: signing: ") for line in proc.output), proc.output[-10:]

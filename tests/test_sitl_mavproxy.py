@@ -2,16 +2,11 @@
 mode in its prompt, changes it, arms, and fetches the parameters (MAVFTP is refused, so it falls back to
 the parameter protocol)."""
 
-import pexpect
-import pytest
-
 from helpers.mavproxy import MavProxy
 
 
 def test_mavproxy_shows_mode_and_armed_state(sitl, tmp_path):
-    proxy = MavProxy(sitl.tcp_port, tmp_path)
-    child = proxy.child
-    try:
+    with MavProxy(sitl.tcp_port, tmp_path) as child:
         child.expect("Detected vehicle 1:1")
         child.expect("STABILIZE>")
         child.sendline("mode guided")
@@ -26,7 +21,3 @@ def test_mavproxy_shows_mode_and_armed_state(sitl, tmp_path):
         child.expect(r"GUID_TIMEOUT\s+3\.0")
         child.sendline("disarm")
         child.expect("DISARMED")
-    except pexpect.TIMEOUT:
-        pytest.fail("MAVProxy never showed it; its output:\n" + proxy.output())
-    finally:
-        proxy.close()

@@ -6,12 +6,16 @@ import sys
 from pathlib import Path
 
 import pexpect
+import pytest
 
 MAVPROXY = Path(sys.executable).parent / "mavproxy.py"
 
 
 class MavProxy:
-    """`mavproxy.py --master tcp:127.0.0.1:PORT` in `workdir`; `log` holds everything it printed."""
+    """`mavproxy.py --master tcp:127.0.0.1:PORT` in `workdir`; `log` holds everything it printed.
+
+    As a context manager it gives the pexpect child, closes MAVProxy on the way out, and turns an
+    `expect` that timed out into a test failure showing MAVProxy's output."""
 
     def __init__(self, port: int, workdir: Path, timeout: float = 30):
         state = workdir / "mavproxy"
@@ -32,3 +36,12 @@ class MavProxy:
 
     def close(self) -> None:
         self.child.terminate(force=True)
+
+    def __enter__(self) -> pexpect.spawn:
+        return self.child
+
+    def __exit__(self, kind, error, traceback) -> bool:
+        self.close()
+        if kind is not None and issubclass(kind, pexpect.TIMEOUT):
+            pytest.fail("MAVProxy never showed it; its output:\n" + self.output())
+        return False
