@@ -3,7 +3,8 @@
 //! shutdown future. Expected: a heartbeat at once, COMMAND_ACKs for a mode change and arming, the
 //! armed heartbeat, depth frames on the UDP port, and the logs written when it stops.
 
-use std::net::{TcpStream, UdpSocket};
+use std::net::{SocketAddr, TcpStream, UdpSocket};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use depthnav_contract::CAMERA;
@@ -92,34 +93,63 @@ impl Gcs {
     }
 }
 
-#[test]
-fn serves_on_a_free_port_until_shut_down() {
-    let dir = std::env::temp_dir().join(format!("sitl-server-test-{}", std::process::id()));
+/// A fresh temporary folder for test `name`, holding [`ROOM`] as `room.toml`: (folder, map).
+fn room(name: &str) -> (PathBuf, PathBuf) {
+    let dir = std::env::temp_dir().join(format!("sitl-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let map = dir.join("room.toml");
     std::fs::write(&map, ROOM).unwrap();
-    let depth = UdpSocket::bind("127.0.0.1:0").unwrap();
-    depth.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    let config = RunConfig {
+    (dir, map)
+}
+
+/// A configuration flying `map` at 1×, one tcpin link on a free port, depth frames to the
+/// discard port, no logs.
+fn config(map: PathBuf) -> RunConfig {
+    RunConfig {
         map,
-        speedup: 2.0,
-        seed: 3,
+        speedup: 1.0,
+        seed: 0,
         heading: HeadingRule::MapOrEast,
         links: vec!["tcpin:127.0.0.1:0".parse().unwrap()],
-        depth_out: depth.local_addr().unwrap().to_string(),
+        depth_out: "127.0.0.1:9".into(),
         home: GeoOrigin::default(),
-        log_dir: Some(dir.join("logs")),
+        log_dir: None,
         max_clients: DEFAULT_MAX_CLIENTS,
-    };
-    let server = Server::bind(&config).expect("binds");
+    }
+}
+
+/// A SITL of `config` running on a thread of its own: its first link's bound address, and a
+/// function that stops it and waits for it.
+fn serve(config: &RunConfig) -> (SocketAddr, impl FnOnce()) {
+    let server = Server::bind(config).expect("binds");
     let addr = server.local_addrs()[0].expect("a bound tcpin port");
-    assert_ne!(addr.port(), 0);
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
     let running = std::thread::spawn(move || {
         server.run(async {
             let _ = stopped.await;
         })
     });
+    let stop = move || {
+        stop.send(()).unwrap();
+        running.join().expect("the loop ends");
+    };
+    (addr, stop)
+}
+
+#[test]
+fn serves_on_a_free_port_until_shut_down() {
+    let (dir, map) = room("server-test");
+    let depth = UdpSocket::bind("127.0.0.1:0").unwrap();
+    depth.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    let config = RunConfig {
+        speedup: 2.0,
+        seed: 3,
+        depth_out: depth.local_addr().unwrap().to_string(),
+        log_dir: Some(dir.join("logs")),
+        ..config(map)
+    };
+    let (addr, stop) = serve(&config);
+    assert_ne!(addr.port(), 0);
 
     let stream = TcpStream::connect(addr).unwrap();
     stream.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
@@ -148,8 +178,7 @@ fn serves_on_a_free_port_until_shut_down() {
     let (frame, _) = DepthFrame::decode(&datagram[..n]).expect("a whole frame");
     assert_eq!((frame.image.width, frame.image.height), (CAMERA.width, CAMERA.height));
 
-    stop.send(()).unwrap();
-    running.join().expect("the loop ends");
+    stop();
     let logs: Vec<_> = std::fs::read_dir(dir.join("logs")).unwrap().flatten().collect();
     let tlog = logs.iter().find(|e| e.path().extension().is_some_and(|x| x == "tlog")).unwrap();
     assert!(tlog.metadata().unwrap().len() > 100, "frames logged and flushed");
@@ -158,17 +187,7 @@ fn serves_on_a_free_port_until_shut_down() {
 
 #[test]
 fn bad_options_are_errors_before_anything_is_bound() {
-    let config = RunConfig {
-        map: "no/such/map.toml".into(),
-        speedup: 0.0,
-        seed: 0,
-        heading: HeadingRule::MapOrEast,
-        links: vec!["tcpin:127.0.0.1:0".parse().unwrap()],
-        depth_out: "127.0.0.1:9".into(),
-        home: GeoOrigin::default(),
-        log_dir: None,
-        max_clients: DEFAULT_MAX_CLIENTS,
-    };
+    let config = RunConfig { speedup: 0.0, ..config("no/such/map.toml".into()) };
     let err = sitl::mavlink::server::run(config.clone(), async {}).unwrap_err();
     assert!(err.to_string().contains("--speedup"), "{err}");
     let err = Server::bind(&RunConfig { speedup: 1.0, ..config }).err().expect("no map");
@@ -202,29 +221,9 @@ fn served(stream: &TcpStream) -> bool {
 
 #[test]
 fn a_tcpin_endpoint_serves_max_clients_and_refuses_the_next() {
-    let dir = std::env::temp_dir().join(format!("sitl-cap-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let map = dir.join("room.toml");
-    std::fs::write(&map, ROOM).unwrap();
-    let config = RunConfig {
-        map,
-        speedup: 1.0,
-        seed: 0,
-        heading: HeadingRule::MapOrEast,
-        links: vec!["tcpin:127.0.0.1:0".parse().unwrap()],
-        depth_out: "127.0.0.1:9".into(),
-        home: GeoOrigin::default(),
-        log_dir: None,
-        max_clients: 2,
-    };
-    let server = Server::bind(&config).expect("binds");
-    let addr = server.local_addrs()[0].expect("a bound tcpin port");
-    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-    let running = std::thread::spawn(move || {
-        server.run(async {
-            let _ = stopped.await;
-        })
-    });
+    let (dir, map) = room("cap-test");
+    let config = RunConfig { max_clients: 2, ..config(map) };
+    let (addr, stop) = serve(&config);
 
     let first = TcpStream::connect(addr).unwrap();
     let second = TcpStream::connect(addr).unwrap();
@@ -244,7 +243,6 @@ fn a_tcpin_endpoint_serves_max_clients_and_refuses_the_next() {
     }
     assert!(served(&second), "the second client is still served");
 
-    stop.send(()).unwrap();
-    running.join().expect("the loop ends");
+    stop();
     std::fs::remove_dir_all(&dir).unwrap();
 }
