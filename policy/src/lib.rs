@@ -17,6 +17,7 @@
 //!    `[1, NUM_ACTIONS]`, so a graph whose declared output is wrong is refused too.
 #![warn(missing_docs)]
 
+use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 use depthnav_contract::{NUM_ACTIONS, ObservationSpec};
@@ -111,8 +112,19 @@ impl QNetwork {
         check_declared_io(&proto, spec).map_err(|(what, got, expected)| {
             ModelError::WrongInterface { path: path.into(), what, got, expected }
         })?;
-        // tract-onnx 0.23 panics on some malformed graphs (a node input naming no outlet, found
-        // by the onnx_model fuzz target): a broken file must be an error, never a crash.
+        // tract-onnx 0.23 panics on a graph output that nothing produces (it indexes its outlet
+        // table with the name; found by the onnx_model fuzz target): refused here, before tract.
+        if let Some(name) = proto.graph.as_ref().and_then(unproduced_output) {
+            return Err(ModelError::Unreadable {
+                path: path.into(),
+                reason: format!(
+                    "graph output \"{name}\" is produced by no node, input or initializer"
+                ),
+            });
+        }
+        // Any other panic of tract's parser on a malformed graph is an error too, never a crash
+        // (libFuzzer aborts on the panic before this catches it: the check above is what lets
+        // the fuzz target go on).
         let model_dir = path.parent().and_then(Path::to_str);
         let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             framework.parse(&proto, model_dir)
@@ -251,6 +263,20 @@ fn check_value(
 
 /// Checks the graph's declared input and output against the interface (initialisers listed as
 /// inputs, as older exporters do, are not inputs).
+/// The first output of `graph` (or of a subgraph in its nodes' attributes) that is none of its
+/// graph's inputs, initializers or node outputs.
+fn unproduced_output(graph: &pb::GraphProto) -> Option<String> {
+    let mut produced: HashSet<&str> = graph.input.iter().map(|i| i.name.as_str()).collect();
+    produced.extend(graph.initializer.iter().map(|t| t.name.as_str()));
+    produced.extend(graph.node.iter().flat_map(|n| n.output.iter().map(String::as_str)));
+    if let Some(output) = graph.output.iter().find(|o| !produced.contains(o.name.as_str())) {
+        return Some(output.name.clone());
+    }
+    let subgraphs =
+        graph.node.iter().flat_map(|n| &n.attribute).flat_map(|a| a.g.iter().chain(&a.graphs));
+    subgraphs.into_iter().find_map(unproduced_output)
+}
+
 fn check_declared_io(proto: &pb::ModelProto, spec: &ObservationSpec) -> Result<(), Difference> {
     let Some(graph) = proto.graph.as_ref() else {
         return Err(("graph", "absent".into(), "one graph".into()));

@@ -102,6 +102,14 @@ fn missing_and_corrupt_files_are_refused_naming_the_file() {
         "{err}"
     );
     assert!(err.to_string().contains("truncated.onnx"), "{err}");
+
+    // The input the onnx_model fuzz target found: a graph output nothing produces (tract-onnx
+    // 0.23 panics on it); refused before tract sees it.
+    let seed = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../fuzz/seeds/onnx_model/crash-graph-output-names-no-outlet.onnx");
+    let err = QNetwork::load(&seed, &ObservationSpec::DEFAULT).expect_err("must refuse it");
+    assert!(matches!(err, ModelError::Unreadable { .. }), "{err}");
+    assert!(err.to_string().contains("is produced by no node, input or initializer"), "{err}");
 }
 
 #[test]
