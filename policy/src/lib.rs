@@ -122,18 +122,32 @@ impl QNetwork {
                 ),
             });
         }
-        // Any other panic of tract's parser on a malformed graph is an error too, never a crash
-        // (libFuzzer aborts on the panic before this catches it: the check above is what lets
-        // the fuzz target go on).
-        let model_dir = path.parent().and_then(Path::to_str);
-        let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            framework.parse(&proto, model_dir)
+        // tract-onnx 0.23 panics on other malformed graphs too, while parsing or while inferring
+        // shapes (a Flatten axis past its input's rank, found by the fuzz target): a broken file
+        // is an error, never a crash. (Under libFuzzer the target restores the default panic hook
+        // so that this catch works there too: fuzz/fuzz_targets/onnx_model.rs.)
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            Self::build(&framework, &proto, spec, path)
         }))
-        .map_err(|_| ModelError::Unreadable {
-            path: path.into(),
-            reason: "the ONNX graph is malformed (tract's parser gave up)".into(),
-        })?
-        .map_err(unreadable)?;
+        .unwrap_or_else(|_| {
+            Err(ModelError::Unreadable {
+                path: path.into(),
+                reason: "the ONNX graph is malformed (tract gave up on it)".into(),
+            })
+        })
+    }
+
+    /// The checked, optimised network of a model whose declared interface is right.
+    fn build(
+        framework: &tract_onnx::Onnx,
+        proto: &pb::ModelProto,
+        spec: &ObservationSpec,
+        path: &Path,
+    ) -> Result<Self, ModelError> {
+        let unreadable =
+            |e: TractError| ModelError::Unreadable { path: path.into(), reason: format!("{e:#}") };
+        let model_dir = path.parent().and_then(Path::to_str);
+        let parsed = framework.parse(proto, model_dir).map_err(unreadable)?;
         if !parsed.unresolved_inputs.is_empty() {
             return Err(ModelError::Unreadable {
                 path: path.into(),

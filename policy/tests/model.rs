@@ -110,6 +110,13 @@ fn missing_and_corrupt_files_are_refused_naming_the_file() {
     let err = QNetwork::load(&seed, &ObservationSpec::DEFAULT).expect_err("must refuse it");
     assert!(matches!(err, ModelError::Unreadable { .. }), "{err}");
     assert!(err.to_string().contains("is produced by no node, input or initializer"), "{err}");
+
+    // The next one it found: a Flatten whose axis is past its input's rank (tract-onnx 0.23
+    // panics while inferring shapes); the panic is caught and the file refused.
+    let seed = seed.with_file_name("crash-flatten-axis-past-rank.onnx");
+    let err = QNetwork::load(&seed, &ObservationSpec::DEFAULT).expect_err("must refuse it");
+    assert!(matches!(err, ModelError::Unreadable { .. }), "{err}");
+    assert!(err.to_string().contains("crash-flatten-axis-past-rank.onnx"), "{err}");
 }
 
 #[test]
