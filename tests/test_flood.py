@@ -32,7 +32,6 @@ def flood_blob(frames: int) -> tuple[bytes, int]:
     them: cheap ones, the two rate-limited requests, commands whose ACKs it never reads, and a
     setpoint for a system that is not there."""
     mav = mavlink.MAVLink(None, srcSystem=254, srcComponent=1)
-    mav.robust_parsing = True
     kinds = [
         mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3),
         mavlink.MAVLink_param_request_list_message(1, 1),

@@ -225,8 +225,6 @@ pub(super) fn read_loop(
     }
 }
 
-/// serialport reports a read timeout as an error; an empty pty read (other end not open yet) is not
-/// the end of the link either.
 /// The next message; `Ok(None)` when a frame was refused by `verifier` (counted in `refused`).
 fn read_checked<R: Read>(
     mav: &mut mavlink::MavlinkReader<R>,
@@ -256,6 +254,8 @@ fn read_checked<R: Read>(
     Ok(Some((header, msg)))
 }
 
+/// serialport reports a read timeout as an error; an empty pty read (other end not open yet) is not
+/// the end of the link either.
 struct SerialReader(Box<dyn serialport::SerialPort>);
 
 impl Read for SerialReader {

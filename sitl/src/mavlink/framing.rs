@@ -14,6 +14,7 @@
 
 use std::io::Read;
 
+use mavlink::consts::v2::{IFLAG_SIGNED, IFLAG_SYSID32};
 use mavlink::dialects::ardupilotmega::MavMessage;
 use mavlink::error::{MessageReadError, ParserError};
 use mavlink::{
@@ -21,10 +22,6 @@ use mavlink::{
     MavlinkReader, MavlinkVersion, Message, calculate_crc,
 };
 
-/// Incompatibility flag: the frame carries a signature.
-const IFLAG_SIGNED: u8 = 0x01;
-/// Incompatibility flag: a 32-bit system id (a proposal ArduPilot does not send; ours are u8).
-const IFLAG_SYSID32: u8 = 0x02;
 /// Largest frame on the wire, bytes (MAVLink 2, full payload, signed).
 pub const MAX_FRAME: usize = mavlink::consts::MAX_FRAME_SIZE;
 /// Read-ahead of a stream link's reader: a TCP segment or serial read of frames, bytes.

@@ -17,6 +17,8 @@ use std::collections::HashSet;
 use std::fmt;
 
 pub use depthnav_contract::signing_key::{KEY_LEN, KeyError, SigningKey};
+// The header after the start byte, without a 32-bit system id (we never send one).
+use mavlink::consts::v2::MIN_HEADER_SIZE as V2_HEADER;
 use mavlink::consts::v2::{IFLAG_SIGNED, SIGNATURE_SIZE, SIGNATURE_VALUE_SIZE};
 use mavlink::dialects::ardupilotmega::RADIO_STATUS_DATA;
 use mavlink::{MAV_STX_V2, MAVLinkV2MessageRaw, MessageData, SigningConfig, SigningData};
@@ -25,8 +27,6 @@ use super::framing::{RawFrame, extra_crc};
 
 /// At most one refusal report (STATUSTEXT) per this many seconds of the loop's clock.
 pub const REPORT_INTERVAL_S: f64 = 2.0;
-/// MAVLink 2 header after the start byte, bytes (no 32-bit system id: we never send one).
-const V2_HEADER: usize = 9;
 
 /// The key's secret as the crate signs and checks with it.
 fn config(key: &SigningKey, link_id: u8, sign_outgoing: bool) -> SigningConfig {
