@@ -137,6 +137,12 @@ pub struct Args {
     #[arg(long)]
     pub camera_hfov_deg: Option<f32>,
 
+    /// OBSTACLE_DISTANCE messages a second, from the depth frames that pass the checks, for the
+    /// autopilot's own avoidance (PRX1_TYPE 2); 0 = none [default: 10; ArduPilot drops the data
+    /// after 0.5 s without one].
+    #[arg(long)]
+    pub obstacle_distance_hz: Option<f64>,
+
     /// Identical frames in a row, while flying, that mean a frozen camera; 0 = no check [default: 5].
     #[arg(long)]
     pub frozen_frames: Option<u32>,
@@ -183,6 +189,10 @@ pub struct Settings {
     pub checks: CheckConfig,
     /// Good frames in a row that end a hold for an unfit frame.
     pub resume_good_frames: u32,
+    /// The depth camera's horizontal field of view, degrees.
+    pub camera_hfov_deg: f32,
+    /// Least time between OBSTACLE_DISTANCE messages (None: none sent).
+    pub obstacle_distance_period: Option<Duration>,
 }
 
 /// Where depth frames come from.
@@ -264,6 +274,7 @@ impl Args {
             body_width_m: over.body_width_m.or(self.body_width_m),
             camera_hfov_deg: over.camera_hfov_deg.or(self.camera_hfov_deg),
             frozen_frames: over.frozen_frames.or(self.frozen_frames),
+            obstacle_distance_hz: over.obstacle_distance_hz.or(self.obstacle_distance_hz),
             resume_good_frames: over.resume_good_frames.or(self.resume_good_frames),
         }
     }
@@ -354,6 +365,19 @@ impl Args {
             status_interval: (status > 0.0).then(|| Duration::from_secs_f64(status)),
             checks,
             resume_good_frames: self.resume_good_frames.unwrap_or(5).max(1),
+            camera_hfov_deg: self.camera_hfov_deg.unwrap_or(CAMERA.hfov_deg),
+            obstacle_distance_period: match self.obstacle_distance_hz.unwrap_or(10.0) {
+                0.0 => None,
+                hz if hz.is_finite() && (0.1..=100.0).contains(&hz) => {
+                    Some(Duration::from_secs_f64(1.0 / hz))
+                }
+                hz => {
+                    return Err(ConfigError::Invalid {
+                        name: "obstacle_distance_hz",
+                        message: format!("{hz} is not 0 (off) or a rate of 0.1 to 100 Hz"),
+                    });
+                }
+            },
         })
     }
 
@@ -427,6 +451,25 @@ mod tests {
         assert!(e.to_string().starts_with("setting max_invalid_share:"), "{e}");
         let off = flags(&["--max-frame-age-s", "0"]).resolve().unwrap();
         assert_eq!(off.checks.max_frame_age_s, 0.0);
+    }
+
+    #[test]
+    fn obstacle_distance_is_sent_at_10_hz_unless_turned_off() {
+        let period = |argv: &[&str]| flags(argv).resolve().map(|s| s.obstacle_distance_period);
+        assert_eq!(period(&[]).unwrap(), Some(Duration::from_millis(100)));
+        assert_eq!(period(&["--obstacle-distance-hz", "0"]).unwrap(), None);
+        for bad in ["-1", "NaN", "1000"] {
+            let e = period(&[&format!("--obstacle-distance-hz={bad}")]).unwrap_err();
+            assert!(e.to_string().starts_with("setting obstacle_distance_hz:"), "{e}");
+        }
+    }
+
+    #[test]
+    fn the_deploy_config_is_valid() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/companion.toml");
+        let s = Args::from_file(&path).unwrap().resolve().unwrap();
+        assert_eq!(s.mavlink, LinkAddress::Serial { path: "/dev/serial0".into(), baud: 921_600 });
+        assert_eq!(s.obstacle_distance_period, Some(Duration::from_millis(100)));
     }
 
     #[test]

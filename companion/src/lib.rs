@@ -25,6 +25,7 @@ pub mod decision_log;
 pub mod depth_check;
 pub mod link;
 pub mod messages;
+pub mod obstacle;
 pub mod pacing;
 pub mod run;
 pub mod safety;

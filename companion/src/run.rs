@@ -12,9 +12,10 @@ use crate::autopilot::Autopilot;
 use crate::clock::{VehicleClock, host_monotonic_us};
 use crate::config::{DepthInput, Settings};
 use crate::decision_log::{Decision, DecisionLog, expand_start};
-use crate::depth_check::{DepthChecks, Scene};
+use crate::depth_check::{DepthChecks, FrameCheck, Scene};
 use crate::link::{self, LinkEvent, LinkStats, LinkWriter};
 use crate::messages::{self, BodyVelocity};
+use crate::obstacle;
 use crate::safety::{Change, Command, Event, Hold, State, Supervisor};
 use crate::source::{DepthSource, Recorder, ReplaySource, SourceEvent, SourceStats, UdpSource};
 
@@ -162,6 +163,7 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
     let mut next_stop = start;
     let mut next_status = start + settings.status_interval.unwrap_or(Duration::MAX / 4);
     let mut replay_ended = false;
+    let mut next_obstacle_distance = start;
 
     // Announces a state change and, on any change, restarts the stack: after a hold the policy sees
     // fresh frames only, as at an episode start.
@@ -291,6 +293,24 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                     _ => Scene::Still,
                 };
                 let check = checks.check(&received.frame.image, age_s, scene);
+                // The autopilot's avoidance gets every fit frame, and a blinded one (whose
+                // covered sectors read as near): never a stale or frozen picture.
+                if let (Some(period), Some(_)) =
+                    (settings.obstacle_distance_period, autopilot.target)
+                    && matches!(check, FrameCheck::Good | FrameCheck::Blinded { .. })
+                    && received.at >= next_obstacle_distance
+                {
+                    let time_usec = match received.frame.clock {
+                        FrameClock::Autopilot => ts,
+                        FrameClock::HostMonotonic => 0,
+                    };
+                    writer.send(&obstacle::obstacle_distance(
+                        &received.frame.image,
+                        settings.camera_hfov_deg,
+                        time_usec,
+                    ));
+                    next_obstacle_distance = (next_obstacle_distance + period).max(received.at);
+                }
                 let out = supervisor
                     .handle(Event::Frame { timestamp_us: ts, check }, seconds(received.at));
                 on_change(out.change, &mut writer, &mut stack, &mut pacer, &mut next_stop);

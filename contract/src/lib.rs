@@ -5,6 +5,8 @@
 //!
 //! # Layout
 //! - [`action`]: the ten discrete actions (forward speed × yaw rate) and the policy rate.
+//! - [`clearance`]: the nearest obstacle per image column over the flight altitude's rows (the
+//!   classical baseline's input, the companion's OBSTACLE_DISTANCE).
 //! - [`observation`]: depth normalisation, resizing and frame stacking, the network's input shape,
 //!   and the [`CAMERA`] the shipped model is trained behind.
 //! - [`wire`]: the depth-frame wire format the SITL (or a camera driver) sends to the companion.
@@ -17,6 +19,7 @@
 #![warn(missing_docs)]
 
 pub mod action;
+pub mod clearance;
 pub mod frames;
 pub mod link;
 pub mod logging;

@@ -13,7 +13,7 @@
 //! The constants were chosen by a grid search (docs/training.md) on the training map and the
 //! held-out rooms 2001–2010 only; maps a, b, c and rooms 2011–2020 never took part.
 
-use depthnav_contract::{ACTIONS, INVALID_NORMALISED, NUM_ACTIONS, ObservationSpec};
+use depthnav_contract::{ACTIONS, INVALID_NORMALISED, NUM_ACTIONS, ObservationSpec, clearance};
 
 /// Camera horizontal field of view, degrees (the simulator's and the companion's default).
 const HFOV_DEG: f32 = 90.0;
@@ -101,21 +101,17 @@ impl Reactive {
         let p = &self.params;
         let (w, h) = (self.spec.width, self.spec.height);
         let newest = &obs[(self.spec.stack - 1) * w * h..self.spec.stack * w * h];
-        let rows = h / 3..h - h / 3;
+        let rows = clearance::middle_rows(h);
         let half_fov = (HFOV_DEG / 2.0).to_radians();
-        // Planar depth → range along the column's ray, so a wall square ahead is nearer straight
-        // ahead than to the side, as it is.
+        // Range along each column's ray, so a wall square ahead is nearer straight ahead than to
+        // the side, as it is; a mostly invalid column is blocked.
         let nearest: Vec<f32> = (0..w)
             .map(|c| {
-                let u = (c as f32 + 0.5 - w as f32 / 2.0) / (w as f32 / 2.0) * half_fov.tan();
-                let band = rows.clone().map(|r| newest[r * w + c]);
-                let invalid = band.clone().filter(|&d| d == INVALID_NORMALISED).count();
-                let depth = if 2 * invalid >= rows.len() {
-                    0.0
-                } else {
-                    band.filter(|&d| d != INVALID_NORMALISED).fold(1.0f32, f32::min)
-                };
-                depth * self.spec.max_depth_m * (1.0 + u * u).sqrt()
+                let depth = clearance::nearest_in_column(newest, w, c, rows.clone(), |d| {
+                    d == INVALID_NORMALISED
+                })
+                .map_or(0.0, |d| d.min(1.0));
+                depth * self.spec.max_depth_m * clearance::ray_stretch(c, w, HFOV_DEG)
             })
             .collect();
         let half_band = ((p.body_band * w as f32) / 2.0).round() as isize;

@@ -13,7 +13,7 @@ use mavlink::dialects::ardupilotmega::MavParamType;
 use crate::sensors::NoiseConfig;
 use crate::vehicle::ControllerGains;
 
-use super::autopilot::{FenceAction, FenceConfig, Settings};
+use super::autopilot::{AvoidBehaviour, AvoidConfig, FenceAction, FenceConfig, Settings};
 use super::link_params::{self, LinkParam};
 
 /// How a parameter is stored.
@@ -130,6 +130,11 @@ params! {
     FENCE_ALT_MAX = "FENCE_ALT_MAX", Real32, 0.5, 1000.0, "max altitude fence, m above home";
     FENCE_RADIUS = "FENCE_RADIUS", Real32, 1.0, 10_000.0, "circle fence radius around home, m";
     FENCE_MARGIN = "FENCE_MARGIN", Real32, 0.0, 10.0, "distance to keep from the fence, m (pre-arm: not over FENCE_RADIUS)";
+    PRX1_TYPE = "PRX1_TYPE", Int8, 0.0, 2.0, "proximity sensor: 0 none, 2 MAVLink (OBSTACLE_DISTANCE, as the companion sends); 1 refused";
+    AVOID_ENABLE = "AVOID_ENABLE", Int8, 0.0, 7.0, "avoidance sources: 2 = proximity (1 fence, 4 beacon: not simulated)";
+    AVOID_MARGIN = "AVOID_MARGIN", Real32, 0.0, 10.0, "distance to keep from proximity obstacles, m";
+    AVOID_BEHAVE = "AVOID_BEHAVE", Int8, 0.0, 1.0, "0 slide along obstacles, 1 stop";
+    AVOID_ACCEL_MAX = "AVOID_ACCEL_MAX", Real32, 0.1, 9.0, "deceleration avoidance plans for, m/s/s";
 }
 
 /// The definition at `index` of the whole table ([`DEFS`], then the links').
@@ -139,6 +144,9 @@ fn def(index: usize) -> Option<&'static ParamDef> {
 
 /// Whether `value` can be honoured by the parameter at `index`; `Err` says why not.
 fn check(index: usize, value: f32) -> Result<(), String> {
+    if index == Id::PRX1_TYPE as usize && value == 1.0 {
+        return Err("only the MAVLink proximity sensor (2) is simulated".into());
+    }
     if index == Id::FENCE_TYPE as usize && (value as u32) & 8 != 0 {
         return Err("the min altitude fence (8, FENCE_ALT_MIN) is not simulated".into());
     }
@@ -230,6 +238,10 @@ impl Params {
         put(Id::FENCE_ALT_MAX, 100.0);
         put(Id::FENCE_RADIUS, 300.0);
         put(Id::FENCE_MARGIN, 2.0);
+        // ArduCopter's: no proximity sensor; avoidance by fence and proximity, 2 m, slide, 3 m/s².
+        put(Id::AVOID_ENABLE, 3.0);
+        put(Id::AVOID_MARGIN, 2.0);
+        put(Id::AVOID_ACCEL_MAX, 3.0);
         values.extend(link_params::start_values());
         Self { values }
     }
@@ -299,6 +311,23 @@ impl Params {
             disarm_delay_s: self.get(Id::DISARM_DELAY),
             arming_check: self.get(Id::ARMING_CHECK) != 0.0,
             fence: self.fence(),
+            avoid: self.avoid(),
+        }
+    }
+
+    /// Simple avoidance's configuration (PRX1_TYPE, AVOID_*), SI units.
+    pub fn avoid(&self) -> AvoidConfig {
+        let sensor = self.get(Id::PRX1_TYPE) == 2.0;
+        AvoidConfig {
+            sensor,
+            enabled: sensor && (self.get(Id::AVOID_ENABLE) as u32) & 2 != 0,
+            margin_m: self.get(Id::AVOID_MARGIN),
+            behaviour: if self.get(Id::AVOID_BEHAVE) == 1.0 {
+                AvoidBehaviour::Stop
+            } else {
+                AvoidBehaviour::Slide
+            },
+            accel_max_mps2: self.get(Id::AVOID_ACCEL_MAX),
         }
     }
 

@@ -1,6 +1,7 @@
 //! The mode machine: arming and its checks, mode changes, the land detector's latch,
 //! auto-disarm, crashes, and one step of whichever mode flies.
 
+use super::avoid::{self, ProximityScan};
 use super::fence::{Fence, FenceStatus};
 use super::fence::{FenceAction, FenceConfig, GIVE_UP_DISTANCE_M};
 use super::guided::{Guided, GuidedTarget};
@@ -32,6 +33,8 @@ pub struct Autopilot {
     position_speed: Option<f32>,
     /// The geofence's breaches.
     fence: Fence,
+    /// The proximity sensor's last scan (OBSTACLE_DISTANCE), for simple avoidance.
+    proximity: ProximityScan,
 }
 
 impl Autopilot {
@@ -51,6 +54,7 @@ impl Autopilot {
             landed_since: None,
             position_speed: None,
             fence: Fence::default(),
+            proximity: ProximityScan::default(),
         }
     }
 
@@ -106,6 +110,16 @@ impl Autopilot {
         self.core.events.drain(..)
     }
 
+    /// A proximity sensor's scan arrived (its `received_s` the time now).
+    pub fn on_proximity(&mut self, scan: ProximityScan) {
+        self.proximity = scan;
+    }
+
+    /// Whether the proximity sensor has reported within its timeout (SYS_STATUS, pre-arm).
+    pub fn proximity_fresh(&self, now_s: f64) -> bool {
+        self.proximity.is_fresh(now_s)
+    }
+
     /// What GUIDED flies now (world ENU; see [`Guided::target`]), `None` outside GUIDED.
     pub fn guided_now(&self) -> Option<GuidedTarget> {
         (self.mode == Mode::Guided).then(|| self.guided.target(self.core.hold))
@@ -146,6 +160,12 @@ impl Autopilot {
                 Some("PreArm: Vehicle not landed".to_string())
             } else if !self.mode.allows_arming() {
                 Some("Arm: Mode not armable".to_string())
+            } else if settings.arming_check
+                && settings.avoid.sensor
+                && !self.proximity.is_fresh(view.time_s)
+            {
+                // ArduPilot's AP_Proximity pre-arm check: a configured sensor must be reporting.
+                Some("PreArm: PRX1: No Data".to_string())
             } else {
                 let fence = self.fence.prearm(&settings.fence).filter(|_| settings.arming_check);
                 fence.map(|r| format!("PreArm: {r}"))
@@ -387,7 +407,20 @@ impl Autopilot {
             },
             Mode::Loiter | Mode::PosHold | Mode::Brake => hold_at(self.core.hold),
             Mode::Land => land_at(self.land_xy, settings),
-            Mode::Guided => self.guided.setpoint(view, settings, &mut self.core.hold),
+            Mode::Guided => {
+                let mut sp = self.guided.setpoint(view, settings, &mut self.core.hold);
+                // Simple avoidance acts on GUIDED's velocity control only, as in ArduCopter.
+                if let HorizontalSetpoint::World { east_mps, north_mps } = &mut sp.horizontal {
+                    [*east_mps, *north_mps] = avoid::limit_velocity(
+                        [*east_mps, *north_mps],
+                        view.yaw,
+                        &self.proximity,
+                        &settings.avoid,
+                        view.time_s,
+                    );
+                }
+                sp
+            }
             Mode::Rtl => {
                 let (sp, done) = self.rtl.step(view, self.core.home, self.core.hold, settings);
                 if done {

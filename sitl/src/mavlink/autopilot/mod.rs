@@ -15,9 +15,12 @@
 //! - [`rtl`]: return to launch (climb, return, land).
 //! - [`fence`]: the geofence (a cylinder around home: FENCE_ALT_MAX, FENCE_RADIUS), its breaches
 //!   and pre-arm checks; the machine takes FENCE_ACTION on a new breach.
+//! - [`avoid`]: simple avoidance (AC_Avoid) in GUIDED velocity control, from a proximity
+//!   sensor's OBSTACLE_DISTANCE (PRX1_TYPE 2, AVOID_*).
 //! - [`types`]: what goes in and out ([`VehicleView`], [`Settings`], [`Event`], [`Mode`], …);
 //!   [`setpoints`]: the setpoints the modes share.
 
+pub mod avoid;
 pub mod fence;
 pub mod guided;
 pub mod machine;
@@ -29,6 +32,7 @@ pub mod types;
 #[cfg(test)]
 mod tests;
 
+pub use avoid::{AvoidBehaviour, AvoidConfig, Obstacle, ProximityScan};
 pub use fence::{Breaches, Fence, FenceAction, FenceConfig, FenceStatus};
 pub use guided::{GuidedTarget, YawTarget};
 pub use machine::Autopilot;

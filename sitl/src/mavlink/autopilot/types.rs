@@ -1,6 +1,7 @@
 //! What the autopilot takes and gives: the vehicle as it sees it, its settings, its modes and the
 //! events it raises. Plain values; the MAVLink front end maps them to and from the wire.
 
+use super::avoid::AvoidConfig;
 use super::fence::FenceConfig;
 
 /// ArduCopter flight modes this vehicle flies (the front end maps them to `custom_mode` numbers).
@@ -94,6 +95,8 @@ pub struct Settings {
     pub arming_check: bool,
     /// FENCE_*: the geofence.
     pub fence: FenceConfig,
+    /// PRX1_TYPE, AVOID_*: simple avoidance.
+    pub avoid: AvoidConfig,
 }
 
 impl Default for Settings {
@@ -106,6 +109,7 @@ impl Default for Settings {
             disarm_delay_s: 10.0,
             arming_check: true,
             fence: FenceConfig::default(),
+            avoid: AvoidConfig::default(),
         }
     }
 }

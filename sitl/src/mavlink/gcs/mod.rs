@@ -16,6 +16,8 @@
 //! - [`requests`]: what is asked of telemetry (REQUEST_DATA_STREAM, message intervals,
 //!   REQUEST_MESSAGE) and TIMESYNC.
 //! - [`ftp`]: MAVFTP, refused.
+//! - [`proximity`]: OBSTACLE_DISTANCE from a MAVLink proximity sensor (the companion), for
+//!   simple avoidance.
 //! - [`manual`]: RC_CHANNELS_OVERRIDE and MANUAL_CONTROL, ignored with a (rate-limited) warning.
 
 // SET_MODE, MISSION_REQUEST, MISSION_SET_CURRENT and REQUEST_DATA_STREAM are deprecated in
@@ -30,6 +32,7 @@ pub mod mission;
 pub mod nav_command;
 pub mod param;
 pub mod position_target;
+pub mod proximity;
 pub mod requests;
 
 use mavlink::dialects::ardupilotmega::{
@@ -164,6 +167,7 @@ fn handle_message(cx: &mut Context, from: Origin, msg: MavMessage) -> Followup {
         MavMessage::FILE_TRANSFER_PROTOCOL(m) => ftp::handle(cx, from, &m),
         MavMessage::RC_CHANNELS_OVERRIDE(m) => manual::rc_override(cx, from, &m),
         MavMessage::MANUAL_CONTROL(m) => manual::manual_control(cx, from, &m),
+        MavMessage::OBSTACLE_DISTANCE(m) => proximity::obstacle_distance(cx, &m),
         _ => {}
     }
     Followup::None
