@@ -22,6 +22,16 @@ export SITL_BIN="$CARGO_TARGET_DIR/release/sitl"
 export COMPANION_BIN="$CARGO_TARGET_DIR/release/companion"
 export COMPANION_BENCH_BIN="$CARGO_TARGET_DIR/release/companion-bench"
 export TRAIN_BIN="$CARGO_TARGET_DIR/release/train"
+echo "== the companion cross-built for aarch64 (the HIL test flies it under qemu-user)"
+set +e
+aarch64_bin="$(bash scripts/cross-aarch64.sh)"
+cross=$?
+set -e
+case $cross in
+  0) export COMPANION_AARCH64_BIN="$aarch64_bin" ;;
+  3) echo "test.sh: no aarch64 Rust target here: the aarch64 HIL test will be skipped, saying so" ;;
+  *) exit "$cross" ;;
+esac
 echo "== the shipped model on all four maps (the paper's Table 1; through tract, as the companion)"
 "$TRAIN_BIN" eval --model models/d3qn.onnx --trials 20 --seed 7 --out "$CARGO_TARGET_DIR/eval-ci"
 echo "== pytest (end-to-end: real processes, real sockets, pymavlink)"

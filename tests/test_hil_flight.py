@@ -13,6 +13,7 @@ does not change the verdicts.
 """
 
 import math
+import os
 import shutil
 import socket
 import struct
@@ -168,6 +169,64 @@ def test_flies_250_policy_steps_on_map_a(binaries, tmp_path, link):
     trajectory = sorted(tmp_path.glob("sitl-*.csv"))[-1]
     flown = fly.path_length(trajectory)
     assert flown > 10.0, f"flew only {flown:.1f} m in 250 steps"
+
+
+@pytest.fixture(scope="module")
+def aarch64_companion(tmp_path_factory) -> tuple[Path, Path]:
+    """The companion cross-built for aarch64 ($COMPANION_AARCH64_BIN, else scripts/cross-aarch64.sh),
+    and a wrapper that runs it under qemu-user, as the onboard computer would run it natively."""
+    binary = os.environ.get("COMPANION_AARCH64_BIN")
+    if not binary:
+        run = subprocess.run(["bash", str(ROOT / "scripts/cross-aarch64.sh")], capture_output=True, text=True)
+        if run.returncode == 3:
+            pytest.skip("no aarch64 Rust target on this machine: " + run.stderr.strip().splitlines()[-1])
+        assert run.returncode == 0, run.stderr
+        binary = run.stdout.strip().splitlines()[-1]
+    binary = Path(binary)
+    header = binary.read_bytes()[:20]
+    # ELF, 64-bit, little-endian, e_machine 183 (EM_AARCH64): really the onboard computer's binary.
+    assert header[:4] == b"\x7fELF" and header[4] == 2 and header[5] == 1, header
+    assert struct.unpack_from("<H", header, 18)[0] == 183, "not an aarch64 binary"
+    qemu = shutil.which("qemu-aarch64")
+    assert qemu, "qemu-aarch64 missing: scripts/cross-aarch64.sh installs qemu-user"
+    wrapper = tmp_path_factory.mktemp("aarch64") / "companion"
+    wrapper.write_text(f'#!/bin/sh\nexec {qemu} -L /usr/aarch64-linux-gnu {binary} "$@"\n')
+    wrapper.chmod(0o755)
+    return binary, wrapper
+
+
+def percentile(values, q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def test_the_aarch64_companion_flies_250_steps_on_map_a_under_qemu(binaries, aarch64_companion, tmp_path):
+    """The onboard build, proven: the aarch64 binary, under qemu-user, flies the HIL flight over the
+    pty serial link against the x86 SITL. Prints the binary's size and its decision latency."""
+    if not SHIPPED_MODEL.exists():
+        pytest.skip("models/d3qn.onnx is not shipped yet (the trainer's model)")
+    binary, wrapper = aarch64_companion
+    f = Flight(tmp_path, (binaries[0], wrapper), SHIPPED_MODEL, link="serial", speedup=2.0,
+               max_steps=250)
+    try:
+        f.pilot.takeoff(1.5)
+        rows = f.fly_until_steps(250, timeout=240)
+        assert not f.pilot.collided, [t for t in f.pilot.texts if "collision" in t.lower()]
+        assert len(rows) >= 250, f"only {len(rows)} decisions:\n" + "\n".join(f.companion.lines[-10:])
+        f.pilot.land()
+    finally:
+        f.close()
+    flown = fly.path_length(sorted(tmp_path.glob("sitl-*.csv"))[-1])
+    assert flown > 10.0, f"flew only {flown:.1f} m in 250 steps"
+    stripped = tmp_path / "companion-stripped"
+    subprocess.run(["aarch64-linux-gnu-strip", "-o", str(stripped), str(binary)], check=True)
+    inference = [r["inference_us"] for r in rows]
+    decision = [r["frame_to_setpoint_us"] for r in rows]
+    print(f"\naarch64 companion {binary.stat().st_size / 1e6:.1f} MB ({stripped.stat().st_size / 1e6:.1f} MB "
+          f"stripped), under qemu-user: {len(rows)} decisions, "
+          f"{flown:.1f} m; inference median {percentile(inference, 0.5):.0f} us, p99 "
+          f"{percentile(inference, 0.99):.0f} us; frame -> setpoint median {percentile(decision, 0.5):.0f} us, "
+          f"p99 {percentile(decision, 0.99):.0f} us")
 
 
 @pytest.mark.parametrize("link", ["tcp", "serial"])

@@ -14,7 +14,7 @@ use mavlink::dialects::common::MavMessage;
 use mavlink::error::MessageReadError;
 use mavlink::{MavHeader, Message, SigningData};
 
-use super::{LinkEvent, Slot, lock};
+use super::{LinkEvent, Slot, classic_serial, lock};
 
 /// How long to wait between attempts to (re)open a link.
 const RECONNECT_DELAY: Duration = Duration::from_millis(500);
@@ -33,7 +33,7 @@ pub(super) enum Wire {
     /// Writes time out after [`TCP_WRITE_TIMEOUT`].
     Tcp(TcpStream),
     /// Writes time out after the port's timeout.
-    Serial(Box<dyn serialport::SerialPort>),
+    Serial(Box<dyn Write + Send>),
     Udp(UdpWriter),
 }
 
@@ -128,17 +128,22 @@ impl Opener {
                 Ok((Box::new(stream.try_clone()?), Wire::Tcp(stream), format!("tcp {host}")))
             }
             Self::Serial { path, baud } => {
-                let port = serialport::new(path.as_str(), *baud)
-                    .timeout(READ_TIMEOUT)
-                    .open()
-                    .map_err(|e| io::Error::other(format!("{path}: {e}")))?;
+                let name = format!("serial {path} at {baud} baud");
+                let port = match serialport::new(path.as_str(), *baud).timeout(READ_TIMEOUT).open()
+                {
+                    Ok(port) => port,
+                    // No termios2 here (qemu-user, a filtering sandbox): the classic calls.
+                    Err(e) if classic_serial::is_missing_termios2(&e) => {
+                        let (reader, writer) = classic_serial::open(path, *baud, READ_TIMEOUT)
+                            .map_err(|e| io::Error::other(format!("{path}: {e}")))?;
+                        let name = format!("{name} (classic termios: no termios2 here)");
+                        return Ok((Box::new(reader), Wire::Serial(Box::new(writer)), name));
+                    }
+                    Err(e) => return Err(io::Error::other(format!("{path}: {e}"))),
+                };
                 let writer =
                     port.try_clone().map_err(|e| io::Error::other(format!("{path}: {e}")))?;
-                Ok((
-                    Box::new(SerialReader(port)),
-                    Wire::Serial(writer),
-                    format!("serial {path} at {baud} baud"),
-                ))
+                Ok((Box::new(SerialReader(port)), Wire::Serial(Box::new(writer)), name))
             }
             Self::Udp(socket, peer) => {
                 let reader = UdpReader {

@@ -17,6 +17,7 @@
 //! This file holds the public side (the writer handle, events, counters, [`open`]); `writer.rs` the
 //! writer thread and its queue; `connection.rs` opening, reading and reopening the link.
 
+mod classic_serial;
 mod connection;
 pub mod signing;
 mod writer;
