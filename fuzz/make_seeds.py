@@ -2,17 +2,21 @@
 configs). Run with the repo's venv (scripts/bootstrap.sh): `.venv/bin/python fuzz/make_seeds.py`.
 
 depth_wire/        valid frames (both clocks, invalid and beyond-range pixels, the default 64x48),
-                   a stream of frames with garbage between, a truncated frame, a bad CRC
+                   a stream of frames with garbage between, a truncated frame, a bad CRC; version 2
+                   frames (intrinsics, u16 millimetres, camera id) from scripts/depthwire.py and the
+                   fragments of one
 onnx_model/        tiny Q-networks with the policy's interface (input `depth` float32 [N, 4, 24, 32],
                    output `q` float32 [N, 10]) and ones the policy must refuse
 mavlink_dispatch/  MAVLink 2 byte streams a ground station or the companion sends (pymavlink)
 """
 
 import struct
+import sys
 import zlib
 from pathlib import Path
 
 SEEDS = Path(__file__).resolve().parent / "seeds"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 
 
 def frame(w, h, pixels, counter=0, ts=0, flags=0):
@@ -39,6 +43,18 @@ def depth_wire():
     huge = bytearray(small[:24])
     huge[6:10] = struct.pack("<HH", 0xFFFF, 0xFFFF)
     (out / "absurd_size_header.bin").write_bytes(bytes(huge))
+    import depthwire
+    import numpy as np
+
+    metres = np.array([[1.0, 2.5, 0.0], [np.inf, 9.5, 0.25]], np.float32)
+    v2 = depthwire.encode(metres, 4, 500, False, 0, (1.5, 1.5, 1.5, 1.0))
+    (out / "frame_v2_f32_intrinsics.bin").write_bytes(v2)
+    mm = np.array([[0, 1, 65534, 65535], [1500, 1500, 0, 12]], np.uint16)
+    (out / "frame_v2_mm_camera_2.bin").write_bytes(depthwire.encode(mm, 9, 77, True, 2))
+    big = depthwire.encode(np.full((48, 64), 1500, np.uint16), 1, 2, True, 0, (32.0, 32.0, 32.0, 24.0))
+    parts = depthwire.datagrams(big, 1, 2_000)
+    (out / "fragment_first.bin").write_bytes(parts[0])
+    (out / "fragment_last.bin").write_bytes(parts[-1])
 
 
 def q_network(stack=4, actions=10, name="depth", declared_actions=None):

@@ -9,7 +9,7 @@ import zlib
 
 from helpers.sitl import SitlProcess, Vehicle, free_port, mavlink
 
-HEADER = 24
+HEADER = 40  # the wire format version 2 (contract/src/wire.rs)
 CAM_HZ = 15.0
 FAULT_PARAMS = {
     "SIM_DEPTH_BLANK": 0.0,

@@ -261,12 +261,15 @@ def test_depth_frames_arrive_in_the_wire_format(sitl):
     sock.close()
     counters = []
     for data in frames:
-        assert data[:4] == b"DNDF" and data[4] == 1 and data[5] == 1
+        # Version 2, f32 metres, the camera's intrinsics: a 64x48 frame 90 degrees wide, fx 32 px.
+        assert data[:4] == b"DNDF" and data[4] == 2 and data[5] == 1
         w, h = struct.unpack_from("<HH", data, 6)
         counter, stamp = struct.unpack_from("<IQ", data, 12)
-        assert len(data) == 24 + 4 * w * h + 4
+        fx, fy, cx, cy = struct.unpack_from("<4f", data, 24)
+        assert (w, h) == (64, 48) and abs(fx - 32.0) < 1e-3 and fy == fx and (cx, cy) == (32.0, 24.0)
+        assert len(data) == 40 + 4 * w * h + 4
         assert struct.unpack_from("<I", data, len(data) - 4)[0] == zlib.crc32(data[:-4])
-        depths = struct.unpack_from(f"<{w * h}f", data, 24)
+        depths = struct.unpack_from(f"<{w * h}f", data, 40)
         assert all(0.0 < d <= 20.0 for d in depths)
         counters.append((counter, stamp))
     # Consecutive counters; timestamps 1/15 s of simulated time apart.

@@ -20,8 +20,8 @@ use crate::messages::COMPANION_COMPONENT_ID;
 pub const DEFAULT_MAVLINK: &str = "tcpout:127.0.0.1:5762";
 /// The model flown when none is given.
 pub const DEFAULT_MODEL: &str = "models/d3qn.onnx";
-/// The depth recording's default size cap, MB (10^6 bytes): 12,316-byte frames at 15 Hz are about
-/// 665 MB an hour, so about 1.5 h.
+/// The depth recording's default size cap, MB (10^6 bytes): 12,332-byte frames at 15 Hz are about
+/// 666 MB an hour, so about 1.5 h.
 pub const DEFAULT_RECORD_MAX_MB: u64 = 1024;
 
 /// depthnav companion: flies the D3QN depth policy over MAVLink.

@@ -3,7 +3,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use depthnav_contract::{ACTIONS, FrameClock, FrameStack, ObservationSpec, action::argmax};
+use depthnav_contract::{ACTIONS, CAMERA, FrameClock, FrameStack, ObservationSpec, action::argmax};
 use depthnav_policy::{ModelError, QNetwork};
 use mavlink::MessageData;
 use mavlink::dialects::common::{EXTENDED_SYS_STATE_DATA, LOCAL_POSITION_NED_DATA};
@@ -164,6 +164,7 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
     let mut next_status = start + settings.status_interval.unwrap_or(Duration::MAX / 4);
     let mut replay_ended = false;
     let mut next_obstacle_distance = start;
+    let mut field_of_view_told = false;
 
     // Announces a state change and, on any change, restarts the stack: after a hold the policy sees
     // fresh frames only, as at an episode start.
@@ -293,6 +294,19 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                     _ => Scene::Still,
                 };
                 let check = checks.check(&received.frame.image, age_s, scene);
+                if let Some(k) = received.frame.intrinsics
+                    && !field_of_view_told
+                {
+                    // The policy sees what a 90° camera sees: a wider or narrower one changes its view.
+                    let hfov_deg = k.hfov_deg(received.frame.image.width);
+                    if (hfov_deg - CAMERA.hfov_deg).abs() > 3.0 {
+                        tracing::warn!(
+                            "companion: the camera is {hfov_deg:.1}° wide (its intrinsics); the model was trained behind {:.0}°",
+                            CAMERA.hfov_deg
+                        );
+                    }
+                    field_of_view_told = true;
+                }
                 // The autopilot's avoidance gets every fit frame, and a blinded one (whose
                 // covered sectors read as near): never a stale or frozen picture.
                 if let (Some(period), Some(_)) =
@@ -304,9 +318,13 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                         FrameClock::Autopilot => ts,
                         FrameClock::HostMonotonic => 0,
                     };
+                    let hfov_deg =
+                        received.frame.intrinsics.map_or(settings.camera_hfov_deg, |k| {
+                            k.hfov_deg(received.frame.image.width)
+                        });
                     writer.send(&obstacle::obstacle_distance(
                         &received.frame.image,
-                        settings.camera_hfov_deg,
+                        hfov_deg,
                         time_usec,
                     ));
                     next_obstacle_distance = (next_obstacle_distance + period).max(received.at);

@@ -15,7 +15,7 @@ fn frame(counter: u32, timestamp_us: u64) -> DepthFrame {
     let (width, height) = (CAMERA.width, CAMERA.height);
     let data = (0..width * height).map(|i| 0.5 + (i % 97) as f32 * 0.1 + counter as f32).collect();
     let image = DepthImage { width, height, data };
-    DepthFrame { counter, timestamp_us, clock: Default::default(), image }
+    DepthFrame::new(counter, timestamp_us, Default::default(), image)
 }
 
 fn encoded(f: &DepthFrame) -> Vec<u8> {

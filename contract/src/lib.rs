@@ -10,6 +10,7 @@
 //! - [`observation`]: depth normalisation, resizing and frame stacking, the network's input shape,
 //!   and the [`CAMERA`] the shipped model is trained behind.
 //! - [`wire`]: the depth-frame wire format the SITL (or a camera driver) sends to the companion.
+//! - [`fragment`]: frames larger than one UDP datagram, split and put back together.
 //! - [`stream`]: splitting a byte stream of back-to-back depth frames (TCP, a recorded file) into
 //!   frames, resynchronising after damaged bytes.
 //! - [`frames`]: conversions between the simulator's ENU/FLU frames and MAVLink's NED/FRD.
@@ -20,6 +21,7 @@
 
 pub mod action;
 pub mod clearance;
+pub mod fragment;
 pub mod frames;
 pub mod link;
 pub mod logging;
@@ -34,4 +36,4 @@ pub use observation::{
     ObservationSpec, Pixel,
 };
 pub use stream::StreamDecoder;
-pub use wire::{DepthFrame, FrameClock, WireError};
+pub use wire::{DepthFrame, Encoding, FrameClock, Intrinsics, WireError};

@@ -55,17 +55,13 @@ impl<R: Read> StreamDecoder<R> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::wire::HEADER_LEN;
+    use crate::wire::HEADER_V2_LEN;
     use crate::{DepthImage, FrameClock};
 
     fn frame(counter: u32) -> DepthFrame {
         let data = (0..12).map(|i| i as f32 * 0.5 + counter as f32).collect();
-        DepthFrame {
-            counter,
-            timestamp_us: 100_000 * u64::from(counter),
-            clock: FrameClock::Autopilot,
-            image: DepthImage { width: 4, height: 3, data },
-        }
+        let image = DepthImage { width: 4, height: 3, data };
+        DepthFrame::new(counter, 100_000 * u64::from(counter), FrameClock::Autopilot, image)
     }
 
     /// Frames 0, 1, 2 encoded back to back, and where each one starts.
@@ -95,7 +91,7 @@ mod tests {
     #[test]
     fn a_damaged_frame_is_an_error_and_the_next_frame_is_found() {
         let (mut stream, starts) = three_frames();
-        stream[starts[1] + HEADER_LEN + 5] ^= 0x5a; // a pixel of the middle frame
+        stream[starts[1] + HEADER_V2_LEN + 5] ^= 0x5a; // a pixel of the middle frame
         let got = decode_all(&stream);
         let frames: Vec<_> = got.iter().filter_map(|r| r.as_ref().ok()).cloned().collect();
         assert_eq!(frames, vec![frame(0), frame(2)], "{got:?}");

@@ -95,12 +95,8 @@ fn main() -> Result<(), String> {
             let data = (0..w * h)
                 .map(|i| obs[(i / w / 2) * spec.width + (i % w) / 2] * spec.max_depth_m)
                 .collect();
-            let frame = DepthFrame {
-                counter: k as u32,
-                timestamp_us: k as u64,
-                clock: Default::default(),
-                image: DepthImage { width: w, height: h, data },
-            };
+            let image = DepthImage { width: w, height: h, data };
+            let frame = DepthFrame::new(k as u32, k as u64, Default::default(), image);
             let mut buf = Vec::new();
             frame.encode_into(&mut buf);
             buf

@@ -41,6 +41,9 @@ pub enum InvalidFrame {
     /// The wire format's own check failed (truncated, damaged, unknown version…).
     #[error(transparent)]
     Wire(#[from] WireError),
+    /// A fragment of a frame larger than one datagram was malformed.
+    #[error(transparent)]
+    Fragment(#[from] depthnav_contract::fragment::FragmentError),
     /// A datagram held more bytes than the frame it starts with.
     #[error("datagram of {got} bytes holds a frame of {frame} bytes")]
     TrailingBytes {
@@ -60,6 +63,8 @@ impl InvalidFrame {
             Self::Wire(WireError::Unsupported { .. }) => "version",
             Self::Wire(WireError::BadSize { .. }) => "size",
             Self::Wire(WireError::Checksum { .. }) => "checksum",
+            Self::Wire(WireError::BadIntrinsics) => "intrinsics",
+            Self::Fragment(_) => "fragment",
             Self::TrailingBytes { .. } => "length",
         }
     }

@@ -1,10 +1,12 @@
-//! The SITL's depth stream: one frame per UDP datagram (contract::wire).
+//! The SITL's (or a camera driver's) depth stream: one frame per UDP datagram, or a larger frame in
+//! fragments put back together (contract::wire, contract::fragment).
 
 use std::io::{self, ErrorKind};
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
 
 use depthnav_contract::DepthFrame;
+use depthnav_contract::fragment::{self, Assembled, Reassembler};
 
 use super::{DepthSource, InvalidFrame, Received, Recorder, SourceEvent, SourceStats};
 
@@ -18,18 +20,27 @@ pub struct UdpSource {
     timeout: Option<Duration>,
     stats: SourceStats,
     recorder: Option<Recorder>,
+    fragments: Reassembler,
 }
 
 impl UdpSource {
     /// Binds `addr` (e.g. 127.0.0.1:14600; port 0 picks one, see [`Self::local_addr`]).
     pub fn bind(addr: SocketAddr) -> io::Result<Self> {
         let socket = UdpSocket::bind(addr)?;
+        let held = widen_receive_buffer(&socket);
+        if held < fragment::MAX_FRAME_LEN {
+            tracing::info!(
+                "companion: the depth socket holds {} kB (net.core.rmem_max): a camera whose frames are larger than that must pace its fragments",
+                held / 1024
+            );
+        }
         Ok(Self {
             socket,
             buf: vec![0; MAX_DATAGRAM],
             timeout: None,
             stats: SourceStats::default(),
             recorder: None,
+            fragments: Reassembler::new(),
         })
     }
 
@@ -59,39 +70,94 @@ impl DepthSource for UdpSource {
             self.socket.set_read_timeout(Some(timeout))?;
             self.timeout = Some(timeout);
         }
-        let n = match self.socket.recv(&mut self.buf) {
-            Ok(n) => n,
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted
-                ) =>
-            {
-                return Ok(SourceEvent::Timeout);
-            }
-            // A previous send to us bounced (ICMP port unreachable on some stacks): not our problem.
-            Err(e) if e.kind() == ErrorKind::ConnectionRefused => return Ok(SourceEvent::Timeout),
-            Err(e) => return Err(e),
-        };
-        let at = Instant::now();
-        let event = match DepthFrame::decode(&self.buf[..n]) {
-            Ok((frame, used)) if used == n => {
-                record(&mut self.recorder, &self.buf[..n]);
-                SourceEvent::Frame(Received { frame, at })
-            }
-            Ok((_, used)) => {
-                SourceEvent::Invalid(InvalidFrame::TrailingBytes { got: n, frame: used })
-            }
-            Err(e) => SourceEvent::Invalid(e.into()),
-        };
-        self.stats.count(&event);
-        Ok(event)
+        // Fragments of one frame come back to back: keep reading them within this call's time.
+        let deadline = Instant::now() + timeout;
+        loop {
+            let n = match self.socket.recv(&mut self.buf) {
+                Ok(n) => n,
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted
+                    ) =>
+                {
+                    return Ok(SourceEvent::Timeout);
+                }
+                // A previous send to us bounced (ICMP port unreachable on some stacks).
+                Err(e) if e.kind() == ErrorKind::ConnectionRefused => {
+                    return Ok(SourceEvent::Timeout);
+                }
+                Err(e) => return Err(e),
+            };
+            let at = Instant::now();
+            let event = if fragment::is_fragment(&self.buf[..n]) {
+                match self.fragments.push(&self.buf[..n]) {
+                    Ok(Assembled::Pending) if at < deadline => continue,
+                    Ok(Assembled::Pending) => return Ok(SourceEvent::Timeout),
+                    Ok(Assembled::Frame(bytes)) => self.frame(&bytes, at),
+                    Err(e) => SourceEvent::Invalid(InvalidFrame::Fragment(e)),
+                }
+            } else {
+                let datagram = std::mem::take(&mut self.buf);
+                let event = self.frame(&datagram[..n], at);
+                self.buf = datagram;
+                event
+            };
+            self.stats.count(&event);
+            return Ok(event);
+        }
     }
 
     fn stats(&self) -> SourceStats {
         self.stats
     }
 }
+
+impl UdpSource {
+    /// The frame in `bytes` (one datagram, or fragments put together), recorded if valid.
+    fn frame(&mut self, bytes: &[u8], at: Instant) -> SourceEvent {
+        match DepthFrame::decode(bytes) {
+            Ok((frame, used)) if used == bytes.len() => {
+                record(&mut self.recorder, bytes);
+                SourceEvent::Frame(Received { frame, at })
+            }
+            Ok((_, used)) => {
+                SourceEvent::Invalid(InvalidFrame::TrailingBytes { got: bytes.len(), frame: used })
+            }
+            Err(e) => SourceEvent::Invalid(e.into()),
+        }
+    }
+
+    /// Fragmented frames abandoned unfinished (a fragment lost or overtaken by a newer frame).
+    pub fn abandoned_fragmented(&self) -> u64 {
+        self.fragments.abandoned
+    }
+}
+
+/// Asks for a receive buffer of [`RECEIVE_BUFFER`] bytes, so a large frame's burst of fragments
+/// waits whole while the loop decides; the kernel caps the request at net.core.rmem_max unless the
+/// process may force it (CAP_NET_ADMIN). Returns what it holds.
+fn widen_receive_buffer(socket: &UdpSocket) -> usize {
+    let sock = socket2::SockRef::from(socket);
+    let _ = sock.set_recv_buffer_size(RECEIVE_BUFFER);
+    if sock.recv_buffer_size().unwrap_or(0) < RECEIVE_BUFFER {
+        let size = RECEIVE_BUFFER as libc::c_int;
+        // SAFETY: a valid socket and a c_int option value of the given length.
+        unsafe {
+            libc::setsockopt(
+                std::os::fd::AsRawFd::as_raw_fd(socket),
+                libc::SOL_SOCKET,
+                libc::SO_RCVBUFFORCE,
+                (&size as *const libc::c_int).cast(),
+                std::mem::size_of::<libc::c_int>() as libc::socklen_t,
+            );
+        }
+    }
+    sock.recv_buffer_size().unwrap_or(0)
+}
+
+/// Receive buffer asked for: a few of the largest frames (the kernel counts its overhead in it).
+const RECEIVE_BUFFER: usize = 8 << 20;
 
 /// Records `datagram`; on a failure says so once and stops recording. Never an error to the caller:
 /// a recording must not ground the flight.
@@ -118,12 +184,8 @@ mod tests {
 
     fn encoded(counter: u32) -> Vec<u8> {
         let image = DepthImage::filled(CAMERA.width, CAMERA.height, 2.0);
-        let frame = DepthFrame {
-            counter,
-            timestamp_us: 1_000_000 + u64::from(counter) * 66_667,
-            clock: Default::default(),
-            image,
-        };
+        let timestamp_us = 1_000_000 + u64::from(counter) * 66_667;
+        let frame = DepthFrame::new(counter, timestamp_us, Default::default(), image);
         let mut buf = Vec::new();
         frame.encode_into(&mut buf);
         buf
@@ -174,5 +236,41 @@ mod tests {
         }
         assert_eq!(std::fs::metadata(&path).unwrap().len(), 2 * frame_len);
         std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn a_frame_larger_than_a_datagram_comes_in_fragments_and_a_lost_one_costs_that_frame() {
+        use depthnav_contract::{Encoding, Intrinsics};
+        let mut source = UdpSource::bind("127.0.0.1:0".parse().unwrap()).unwrap();
+        let sender = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let addr = source.local_addr().unwrap();
+        // A RealSense-sized frame in millimetres: 614 kB, ten fragments.
+        let mut image = DepthImage::filled(640, 480, 1.5);
+        image.data[0] = 0.0;
+        let mut frame = DepthFrame::new(5, 1_000, Default::default(), image);
+        frame.encoding = Encoding::U16Millimetres;
+        frame.intrinsics = Some(Intrinsics { fx: 382.0, fy: 382.0, cx: 320.0, cy: 240.0 });
+        let mut bytes = Vec::new();
+        frame.encode_into(&mut bytes);
+        let mut datagrams = fragment::datagrams(&bytes, frame.counter, fragment::MAX_DATAGRAM);
+        assert_eq!(datagrams.len(), 10);
+        datagrams.remove(0); // the first fragment lost
+        let next_frame = DepthFrame { counter: 6, ..frame.clone() };
+        next_frame.encode_into(&mut bytes);
+        datagrams.extend(fragment::datagrams(&bytes, next_frame.counter, fragment::MAX_DATAGRAM));
+        // Sent while the source reads, as a camera does: loopback's receive buffer holds only a few.
+        let sending = std::thread::spawn(move || {
+            for d in datagrams {
+                sender.send_to(&d, addr).unwrap();
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        });
+        match next(&mut source) {
+            SourceEvent::Frame(r) => assert_eq!(r.frame, next_frame),
+            other => panic!("{other:?}"),
+        }
+        sending.join().unwrap();
+        assert_eq!(source.abandoned_fragmented(), 1);
+        assert_eq!(source.stats().frames, 1);
     }
 }

@@ -1,19 +1,16 @@
-//! Depth frames out: one UDP datagram per frame in the `contract::wire` format, at SIM_CAM_RATE
-//! per simulated second, through the depth faults (blank, freeze, loss, delay), as a depth camera
+//! Depth frames out: one UDP datagram per frame in the `contract::wire` format (fragments,
+//! `contract::fragment`, for a camera too large for one), at SIM_CAM_RATE per simulated second, through the depth faults (blank, freeze, loss, delay), as a depth camera
 //! driver on the onboard computer would deliver them.
 
 use std::io;
 use std::net::{SocketAddr, UdpSocket};
 
-use depthnav_contract::DepthImage;
-use depthnav_contract::wire::DepthFrame;
+use depthnav_contract::wire::{DepthFrame, Intrinsics};
+use depthnav_contract::{DepthImage, fragment};
 
 use super::faults::Faults;
 use super::params::{Id, Params};
 use crate::sim::Simulator;
-
-/// The largest UDP datagram payload, bytes.
-const MAX_DATAGRAM: usize = 65_507;
 
 /// The depth frame sender.
 pub struct DepthOut {
@@ -27,25 +24,18 @@ pub struct DepthOut {
 }
 
 impl DepthOut {
-    /// A sender of `width`×`height` frames to `to`; refused when a frame would not fit a datagram.
-    pub fn new(to: SocketAddr, width: usize, height: usize) -> io::Result<Self> {
-        let datagram = DepthFrame::encoded_len(width, height);
-        if datagram > MAX_DATAGRAM {
-            return Err(io::Error::new(
-                io::ErrorKind::InvalidInput,
-                format!(
-                    "a {width}x{height} depth frame is {datagram} bytes, more than one UDP datagram holds"
-                ),
-            ));
-        }
+    /// A sender of `width`×`height` frames from a camera `hfov_deg` wide to `to`.
+    pub fn new(to: SocketAddr, width: usize, height: usize, hfov_deg: f32) -> io::Result<Self> {
         let socket = UdpSocket::bind(if to.is_ipv4() { "0.0.0.0:0" } else { "[::]:0" })?;
         socket.set_nonblocking(true)?;
         let image = DepthImage { width, height, data: vec![0.0; width * height] };
+        let mut frame = DepthFrame::new(0, 0, Default::default(), image);
+        frame.intrinsics = Some(Intrinsics::ideal(width, height, hfov_deg));
         Ok(Self {
             socket,
             to,
-            frame: DepthFrame { counter: 0, timestamp_us: 0, clock: Default::default(), image },
-            bytes: Vec::with_capacity(datagram),
+            frame,
+            bytes: Vec::with_capacity(DepthFrame::encoded_len(width, height)),
             next_s: 0.0,
         })
     }
@@ -69,7 +59,14 @@ impl DepthOut {
         }
         let (socket, to) = (&self.socket, self.to);
         faults.depth_out(now_s, take.then_some(&self.bytes[..]), |bytes| {
-            let _ = socket.send_to(bytes, to);
+            if bytes.len() <= fragment::MAX_DATAGRAM {
+                let _ = socket.send_to(bytes, to);
+            } else {
+                let counter = u32::from_le_bytes(bytes[12..16].try_into().expect("a whole frame"));
+                for datagram in fragment::datagrams(bytes, counter, fragment::MAX_DATAGRAM) {
+                    let _ = socket.send_to(&datagram, to);
+                }
+            }
         });
     }
 

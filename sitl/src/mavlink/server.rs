@@ -268,7 +268,7 @@ impl VehicleLoop {
             speedup: config.speedup,
         });
         let camera = &sim_config.camera;
-        let depth = DepthOut::new(depth_to, camera.width, camera.height)?;
+        let depth = DepthOut::new(depth_to, camera.width, camera.height, camera.hfov_deg)?;
         let logs = Logs::create(config.log_dir.as_deref(), vehicle.boot_unix_us(), config.seed)?;
         Ok(Self {
             faults: Faults::new(config.seed, &params),
