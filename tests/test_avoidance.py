@@ -30,16 +30,15 @@ sys.path.insert(0, str(ROOT / "scripts"))
 import fly  # noqa: E402
 
 MARGIN_M = 1.0
-CORRIDOR = """\
-name = "avoidance_corridor"
-[arena]
-size = [9.0, 4.0]
-ceiling = 3.0
-[spawn]
-position = [-2.5, 0.0]
-altitude = 1.5
-yaw_deg = 0
-"""
+
+
+def room(name: str, size: tuple[float, float], spawn_x: float) -> str:
+    """An empty room's map: the vehicle at (spawn_x, 0), 1.5 m up, facing east (+x)."""
+    return (f'name = "{name}"\n[arena]\nsize = [{size[0]}, {size[1]}]\nceiling = 3.0\n'
+            f"[spawn]\nposition = [{spawn_x}, 0.0]\naltitude = 1.5\nyaw_deg = 0\n")
+
+
+CORRIDOR = room("avoidance_corridor", (9.0, 4.0), -2.5)
 END_WALL_X = 4.5  # the arena's east wall, 7 m ahead of the spawn
 
 
@@ -94,16 +93,7 @@ def forward_speed(vehicle, wall_s: float, forward: float = 0.8) -> float:
     return sum(speeds) / len(speeds)
 
 
-OPEN_ROOM = """\
-name = "avoidance_open"
-[arena]
-size = [60.0, 60.0]
-ceiling = 3.0
-[spawn]
-position = [-20.0, 0.0]
-altitude = 1.5
-yaw_deg = 0
-"""
+OPEN_ROOM = room("avoidance_open", (60.0, 60.0), -20.0)
 
 
 @pytest.fixture

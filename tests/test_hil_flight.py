@@ -153,22 +153,28 @@ class Flight:
             self.socat.wait()
 
 
-@pytest.mark.parametrize("link", ["tcp", "serial"])
-def test_flies_250_policy_steps_on_map_a(binaries, tmp_path, link):
+def fly_250_steps(tmp_path: Path, binaries, link: str, speedup: float, timeout: float):
+    """The HIL flight: the shipped model flies 250 policy steps on map A with no collision and a
+    real distance; returns the decisions and the metres flown."""
     if not SHIPPED_MODEL.exists():
         pytest.skip("models/d3qn.onnx is not shipped yet (the trainer's model)")
-    f = Flight(tmp_path, binaries, SHIPPED_MODEL, link=link, speedup=4.0, max_steps=250)
+    f = Flight(tmp_path, binaries, SHIPPED_MODEL, link=link, speedup=speedup, max_steps=250)
     try:
         f.pilot.takeoff(1.5)
-        rows = f.fly_until_steps(250, timeout=120)
+        rows = f.fly_until_steps(250, timeout=timeout)
         assert not f.pilot.collided, [t for t in f.pilot.texts if "collision" in t.lower()]
         assert len(rows) >= 250, f"only {len(rows)} decisions:\n" + "\n".join(f.companion.lines[-10:])
         f.pilot.land()
     finally:
         f.close()
-    trajectory = sorted(tmp_path.glob("sitl-*.csv"))[-1]
-    flown = fly.path_length(trajectory)
+    flown = fly.path_length(sorted(tmp_path.glob("sitl-*.csv"))[-1])
     assert flown > 10.0, f"flew only {flown:.1f} m in 250 steps"
+    return rows, flown
+
+
+@pytest.mark.parametrize("link", ["tcp", "serial"])
+def test_flies_250_policy_steps_on_map_a(binaries, tmp_path, link):
+    fly_250_steps(tmp_path, binaries, link, speedup=4.0, timeout=120)
 
 
 @pytest.fixture(scope="module")
@@ -203,21 +209,8 @@ def percentile(values, q: float) -> float:
 def test_the_aarch64_companion_flies_250_steps_on_map_a_under_qemu(binaries, aarch64_companion, tmp_path):
     """The onboard build, proven: the aarch64 binary, under qemu-user, flies the HIL flight over the
     pty serial link against the x86 SITL. Prints the binary's size and its decision latency."""
-    if not SHIPPED_MODEL.exists():
-        pytest.skip("models/d3qn.onnx is not shipped yet (the trainer's model)")
     binary, wrapper = aarch64_companion
-    f = Flight(tmp_path, (binaries[0], wrapper), SHIPPED_MODEL, link="serial", speedup=2.0,
-               max_steps=250)
-    try:
-        f.pilot.takeoff(1.5)
-        rows = f.fly_until_steps(250, timeout=240)
-        assert not f.pilot.collided, [t for t in f.pilot.texts if "collision" in t.lower()]
-        assert len(rows) >= 250, f"only {len(rows)} decisions:\n" + "\n".join(f.companion.lines[-10:])
-        f.pilot.land()
-    finally:
-        f.close()
-    flown = fly.path_length(sorted(tmp_path.glob("sitl-*.csv"))[-1])
-    assert flown > 10.0, f"flew only {flown:.1f} m in 250 steps"
+    rows, flown = fly_250_steps(tmp_path, (binaries[0], wrapper), "serial", speedup=2.0, timeout=240)
     stripped = tmp_path / "companion-stripped"
     subprocess.run(["aarch64-linux-gnu-strip", "-o", str(stripped), str(binary)], check=True)
     inference = [r["inference_us"] for r in rows]
