@@ -47,6 +47,8 @@ pub struct DepthCamera {
     columns: Vec<([f32; 2], f32)>,
     /// Per row: the pixel ray's height gain per metre of depth (positive up), `−v`.
     rows: Vec<f32>,
+    /// Focal length, pixels.
+    focal: f32,
     caster: ColumnCaster,
 }
 
@@ -54,17 +56,17 @@ impl DepthCamera {
     /// A camera with `config`.
     pub fn new(config: CameraConfig) -> Self {
         let focal = (config.width as f32 / 2.0) / (config.hfov_deg.to_radians() / 2.0).tan();
-        let columns = (0..config.width)
+        let columns: Vec<([f32; 2], f32)> = (0..config.width)
             .map(|c| {
                 let u = (c as f32 + 0.5 - config.width as f32 / 2.0) / focal;
                 let n = (1.0 + u * u).sqrt();
                 ([1.0 / n, -u / n], n)
             })
             .collect();
-        let rows = (0..config.height)
+        let rows: Vec<f32> = (0..config.height)
             .map(|r| -((r as f32 + 0.5 - config.height as f32 / 2.0) / focal))
             .collect();
-        Self { config, columns, rows, caster: ColumnCaster::default() }
+        Self { config, columns, rows, focal, caster: ColumnCaster::default() }
     }
 
     /// The camera's settings.
@@ -101,10 +103,12 @@ impl DepthCamera {
         let (sin, cos) = yaw.sin_cos();
         let ceiling = world.map().arena.ceiling;
         self.caster.begin(world.prisms(), [position[0], position[1]]);
+        // Each column tests only the prisms whose bearing span covers it.
+        self.caster.select_columns(yaw, w, self.focal);
         for (c, &(dir, stretch)) in self.columns.iter().enumerate() {
             let world_dir = [cos * dir[0] - sin * dir[1], sin * dir[0] + cos * dir[1]];
             let max_dist = self.config.max_range_m * stretch;
-            self.caster.intervals(world_dir, max_dist);
+            self.caster.column_intervals(c, world_dir, max_dist);
             for (r, &rise) in self.rows.iter().enumerate() {
                 let hit = self.caster.first_hit(position[2], rise / stretch, ceiling, max_dist);
                 out.data[r * w + c] = self.clamp_depth(hit.map(|s| s / stretch));

@@ -34,6 +34,8 @@ pub struct ColumnCaster {
     /// width ≥ π when the sensor is inside its bounding circle.
     spans: Vec<(f32, f32)>,
     intervals: Vec<Interval>,
+    /// Per camera column, the prisms its ray may meet ([`Self::select_columns`]).
+    by_column: Vec<Vec<u32>>,
 }
 
 impl ColumnCaster {
@@ -76,17 +78,53 @@ impl ColumnCaster {
     }
 
     /// Footprint intervals along the unit horizontal direction `dir`, sorted by entry distance,
-    /// closer than `max_dist` m.
+    /// closer than `max_dist` m, testing every prism.
     pub fn intervals(&mut self, dir: [f32; 2], max_dist: f32) -> &[Interval] {
-        self.intervals.clear();
-        for (i, &(local, z_min, z_max)) in self.locals.iter().enumerate() {
-            if let Some((enter, exit)) = local.intersect(dir)
-                && enter < max_dist
-            {
-                self.intervals.push(Interval { enter, exit, z_min, z_max, prism: i as u32 });
+        let Self { locals, intervals, .. } = self;
+        collect_intervals(locals, 0..locals.len(), dir, max_dist, intervals);
+        &self.intervals
+    }
+
+    /// For a camera `width` columns wide with focal length `focal` px looking along `yaw` (rad,
+    /// ENU), which prisms each column's ray may meet: those whose bearing span (from
+    /// [`Self::begin`]) covers the column's bearing, `yaw − atan(u)` with `u = (c + ½ − w/2) / focal`,
+    /// with a column of margin each side for rounding. A 90° camera sees about a quarter of a
+    /// room's prisms, each over a few columns, so [`Self::column_intervals`] tests far fewer.
+    pub fn select_columns(&mut self, yaw: f32, width: usize, focal: f32) {
+        use std::f32::consts::{FRAC_PI_2, PI, TAU};
+        self.by_column.resize_with(width, Vec::new);
+        for list in &mut self.by_column[..width] {
+            list.clear();
+        }
+        let last = width as i64 - 1;
+        for (i, &(centre, half_width)) in self.spans.iter().enumerate() {
+            let (first, end) = if half_width >= PI {
+                (0, last)
+            } else {
+                // Bearing relative to the optical axis, counter-clockwise; columns go clockwise.
+                let rel = (centre - yaw + PI).rem_euclid(TAU) - PI;
+                let (lo, hi) = (
+                    (rel - half_width).max(-FRAC_PI_2 + 1e-4),
+                    (rel + half_width).min(FRAC_PI_2 - 1e-4),
+                );
+                if lo > hi {
+                    continue;
+                }
+                let column = |phi: f32| -phi.tan() * focal + width as f32 / 2.0 - 0.5;
+                ((column(hi).floor() as i64 - 1).max(0), (column(lo).ceil() as i64 + 1).min(last))
+            };
+            for c in first..=end {
+                self.by_column[c as usize].push(i as u32);
             }
         }
-        self.intervals.sort_unstable_by(|a, b| a.enter.total_cmp(&b.enter));
+    }
+
+    /// [`Self::intervals`] for camera column `column` of the last [`Self::select_columns`]: only
+    /// the prisms that column may meet are tested, with the same results.
+    pub fn column_intervals(&mut self, column: usize, dir: [f32; 2], max_dist: f32) -> &[Interval] {
+        let Self { locals, intervals, by_column, .. } = self;
+        let which = by_column[column].iter().map(|&i| i as usize);
+        collect_intervals(locals, which, dir, max_dist, intervals);
         &self.intervals
     }
 
@@ -167,6 +205,26 @@ impl ColumnCaster {
     }
 }
 
+/// The footprint intervals of prisms `which` along `dir`, closer than `max_dist`, sorted by entry.
+fn collect_intervals(
+    locals: &[(Local, f32, f32)],
+    which: impl Iterator<Item = usize>,
+    dir: [f32; 2],
+    max_dist: f32,
+    out: &mut Vec<Interval>,
+) {
+    out.clear();
+    for i in which {
+        let (local, z_min, z_max) = locals[i];
+        if let Some((enter, exit)) = local.intersect(dir)
+            && enter < max_dist
+        {
+            out.push(Interval { enter, exit, z_min, z_max, prism: i as u32 });
+        }
+    }
+    out.sort_unstable_by(|a, b| a.enter.total_cmp(&b.enter));
+}
+
 impl Local {
     /// Entry and exit distance of the ray from the sensor along unit `dir`, if it meets the footprint
     /// ahead of the sensor.
@@ -199,6 +257,52 @@ impl Local {
                     }
                 }
                 (enter <= exit).then_some((enter, exit))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::world::World;
+
+    /// The column selection is exact: at random poses in every shipped map, each column of a
+    /// 64-wide 90° camera meets the same prisms at the same distances as testing them all.
+    #[test]
+    fn selecting_prisms_by_column_changes_no_interval() {
+        let maps = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../maps");
+        let mut rng = ChaCha8Rng::seed_from_u64(14);
+        let (width, focal) = (64usize, 32.0f32);
+        for name in ["train", "map_a", "map_b", "map_c"] {
+            let world = World::load(&maps.join(format!("{name}.toml"))).unwrap();
+            let a = world.map().arena;
+            let mut caster = ColumnCaster::default();
+            for _ in 0..300 {
+                let origin = [
+                    rng.random_range(-a.size_x / 2.0..a.size_x / 2.0),
+                    rng.random_range(-a.size_y / 2.0..a.size_y / 2.0),
+                ];
+                let yaw = rng.random_range(-4.0f32..4.0);
+                caster.begin(world.prisms(), origin);
+                caster.select_columns(yaw, width, focal);
+                for c in 0..width {
+                    let u = (c as f32 + 0.5 - width as f32 / 2.0) / focal;
+                    let n = (1.0 + u * u).sqrt();
+                    let (sin, cos) = yaw.sin_cos();
+                    let dir = [cos / n + sin * u / n, sin / n - cos * u / n];
+                    let key = |iv: &Interval| (iv.enter.to_bits(), iv.exit.to_bits(), iv.prism);
+                    let all: Vec<_> = caster.intervals(dir, 20.0).iter().map(key).collect();
+                    let selected: Vec<_> =
+                        caster.column_intervals(c, dir, 20.0).iter().map(key).collect();
+                    let (mut all, mut selected) = (all, selected);
+                    all.sort_unstable();
+                    selected.sort_unstable();
+                    assert_eq!(selected, all, "{name} at {origin:?}, yaw {yaw}, column {c}");
+                }
             }
         }
     }
