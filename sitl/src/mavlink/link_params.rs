@@ -14,9 +14,9 @@
 use super::params::{ParamDef, ParamType};
 use super::streams::StreamGroup;
 
-/// Endpoints with their own parameters (ArduPilot has SR0–SR6); links of later endpoints keep the
-/// default streams.
-pub const ENDPOINTS: usize = 4;
+/// Endpoints with their own parameters, as ArduPilot's SR0–SR6 (SERIAL0–SERIAL6); links of later
+/// endpoints keep the default streams.
+pub const ENDPOINTS: usize = 7;
 
 /// Parameters per endpoint in [`DEFS`]: the ten `SRn_*`, then `SERIALn_PROTOCOL`, `SERIALn_BAUD`.
 const PER_ENDPOINT: usize = 12;
@@ -82,7 +82,7 @@ macro_rules! rtscts {
     };
 }
 
-endpoint_params!(0 1 2 3);
+endpoint_params!(0 1 2 3 4 5 6);
 
 /// What a parameter of [`DEFS`] is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -170,6 +170,8 @@ mod tests {
             Some(LinkParam::StreamRate { endpoint: 2, group: StreamGroup::Extra3 })
         );
         assert_eq!(param(3 * PER_ENDPOINT + 10), Some(LinkParam::Protocol));
+        assert_eq!(name(6 * PER_ENDPOINT + 4), "SR6_POSITION");
+        assert_eq!(name(6 * PER_ENDPOINT + 11), "SERIAL6_BAUD");
         assert_eq!(param(DEFS.len()), None);
         assert_eq!(DEFS.len(), ENDPOINTS * PER_ENDPOINT + 3);
     }
