@@ -10,7 +10,7 @@ import pexpect
 import pytest
 
 from helpers.mavproxy import MavProxy
-from helpers.sitl import ROOT, mavlink
+from helpers.sitl import ROOT, Vehicle, mavlink
 
 PARM = ROOT / "deploy" / "ardupilot.parm"
 # Lines of deploy/ardupilot.parm that only the vehicle has (docs/sitl-mavlink.md, "Parameters").
@@ -70,6 +70,30 @@ def test_stream_rate_parameters_set_the_group_rate_of_their_endpoint(vehicle):
     vehicle.recv("HEARTBEAT")  # what was queued before the set has gone by
     assert vehicle.recv("ATTITUDE", timeout=1.5) is None, "EXTRA1 off"
     assert vehicle.recv("VFR_HUD", timeout=1.5) is not None, "EXTRA2 untouched"
+
+
+def param_get(vehicle, name: str) -> float:
+    vehicle.mav.param_request_read_send(1, 1, name.encode(), -1)
+    m = vehicle.recv("PARAM_VALUE", cond=lambda m: m.param_id == name)
+    assert m is not None, f"no PARAM_VALUE for {name}"
+    return m.param_value
+
+
+def test_request_data_stream_writes_the_endpoints_stream_rates_as_ardupilot(sitl, vehicle):
+    # A second client of the same endpoint (SR0): it hears the rate the first one asked for.
+    other = Vehicle(f"tcp:127.0.0.1:{sitl.tcp_port}")
+    try:
+        vehicle.mav.request_data_stream_send(1, 1, mavlink.MAV_DATA_STREAM_POSITION, 10, 1)
+        assert param_get(vehicle, "SR0_POSITION") == 10
+        assert param_get(vehicle, "SR1_POSITION") == 4, "another endpoint's rate is not touched"
+        assert abs(rate_hz(other, "LOCAL_POSITION_NED") - 10) < 1.0
+        vehicle.mav.request_data_stream_send(1, 1, mavlink.MAV_DATA_STREAM_ALL, 3, 1)
+        assert param_get(vehicle, "SR0_EXTRA1") == 3 and param_get(vehicle, "SR0_POSITION") == 3
+        assert param_get(vehicle, "SR0_PARAMS") == 0, "ALL leaves the parameter stream alone"
+        vehicle.mav.request_data_stream_send(1, 1, mavlink.MAV_DATA_STREAM_EXTRA1, 0, 0)
+        assert param_get(vehicle, "SR0_EXTRA1") == 0
+    finally:
+        other.close()
 
 
 def test_serial_parameters_are_stored_and_what_a_socket_cannot_do_is_refused(vehicle):

@@ -118,6 +118,12 @@ pub fn param(index: usize) -> Option<LinkParam> {
     })
 }
 
+/// The index in [`DEFS`] of `SR<endpoint>_<group>`, for an endpoint that has them.
+pub fn stream_rate_index(endpoint: usize, group: StreamGroup) -> Option<usize> {
+    let k = StreamGroup::ALL.iter().position(|g| *g == group)?;
+    (endpoint < ENDPOINTS).then_some(endpoint * PER_ENDPOINT + k)
+}
+
 /// ArduPilot's `SERIALn_BAUD` codes (values above 2000 are rates in baud).
 const BAUD_CODES: [f32; 16] =
     [1., 2., 4., 9., 19., 38., 57., 111., 115., 230., 256., 460., 500., 921., 1500., 2000.];
@@ -172,6 +178,8 @@ mod tests {
         assert_eq!(param(3 * PER_ENDPOINT + 10), Some(LinkParam::Protocol));
         assert_eq!(name(6 * PER_ENDPOINT + 4), "SR6_POSITION");
         assert_eq!(name(6 * PER_ENDPOINT + 11), "SERIAL6_BAUD");
+        assert_eq!(stream_rate_index(6, StreamGroup::Position).map(name), Some("SR6_POSITION"));
+        assert_eq!(stream_rate_index(7, StreamGroup::Position), None);
         assert_eq!(param(DEFS.len()), None);
         assert_eq!(DEFS.len(), ENDPOINTS * PER_ENDPOINT + 3);
     }

@@ -25,7 +25,7 @@ use super::depth_out::DepthOut;
 use super::faults::Faults;
 use super::framing::RawFrame;
 use super::gcs::{self, Context, Followup};
-use super::link_params::LinkParam;
+use super::link_params::{self, LinkParam};
 use super::link_table::LinkTable;
 use super::links::{self, LinkEvent, LinkHub};
 use super::logs::Logs;
@@ -35,6 +35,7 @@ use super::outbox::{Destination, LinkId, Origin, Outbox, addressed_to_us};
 use super::params::{Id, Limits, Params, Startup};
 use super::raw;
 use super::signing::SigningKey;
+use super::streams::StreamGroup;
 use super::telemetry;
 use super::vehicle::{STEP_S, Vehicle};
 use crate::sim::SimConfig;
@@ -494,6 +495,21 @@ impl VehicleLoop {
                 let snapshot = self.vehicle.snapshot(&self.params, self.missions.items().len());
                 if let Some(msg) = telemetry::build(id, &snapshot) {
                     self.outbox.message(Destination::Link(from.link), msg);
+                }
+            }
+            Followup::StreamRates { groups, hz } => {
+                let Some(endpoint) = self.links.endpoint(from.link) else { return };
+                for &group in groups {
+                    // ArduPilot's MAV_DATA_STREAM_ALL leaves the parameter stream's rate alone.
+                    if groups.len() > 1 && group == StreamGroup::Params {
+                        continue;
+                    }
+                    let Some(i) = link_params::stream_rate_index(endpoint, group) else { continue };
+                    if let Ok((_, stored)) =
+                        self.params.set(link_params::DEFS[i].name, f32::from(hz))
+                    {
+                        self.links.set_stream_rate(endpoint, group, stored, self.vehicle.time_s());
+                    }
                 }
             }
             Followup::ParamSet(index) => {

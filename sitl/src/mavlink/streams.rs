@@ -139,7 +139,7 @@ impl StreamGroup {
 
 /// ArduCopter's stream groups (`MAV_DATA_STREAM`), limited to the messages above; ALL is every
 /// group. (EXTENDED_SYS_STATE is in EXTENDED_STATUS here; ArduPilot's table has it in none.)
-fn stream_group(stream: MavDataStream) -> &'static [StreamGroup] {
+pub fn stream_group(stream: MavDataStream) -> &'static [StreamGroup] {
     use StreamGroup as G;
     match stream {
         MavDataStream::MAV_DATA_STREAM_RAW_SENSORS => &[G::RawSens],

@@ -49,7 +49,7 @@ use super::mission::Missions;
 use super::outbox::{Destination, Origin, Outbox, addressed_to_us};
 use super::params::Params;
 use super::raw::{CommandRequest, MissionItem};
-use super::streams::Streams;
+use super::streams::{StreamGroup, Streams};
 use super::telemetry::{self, MissionStatus};
 
 /// The state a handler works on, borrowed from the server for one message.
@@ -95,6 +95,14 @@ pub enum Followup {
     ParamSet(usize),
     /// Reboot, once what is queued (the ACK) is sent.
     Reboot,
+    /// REQUEST_DATA_STREAM asked for these groups at `hz` (0: off): set the sender's endpoint's
+    /// `SRn_*` to it, and so every link of that endpoint, as ArduPilot sets the channel's rates.
+    StreamRates {
+        /// The groups.
+        groups: &'static [StreamGroup],
+        /// Hz.
+        hz: u16,
+    },
 }
 
 /// Handles one frame from `from`. `msg` is the frame decoded (`None` for the messages read raw,
@@ -162,7 +170,7 @@ fn handle_message(cx: &mut Context, from: Origin, msg: MavMessage) -> Followup {
         MavMessage::MISSION_REQUEST(m) => mission::request(cx, from, m.seq, m.mission_type, true),
         MavMessage::MISSION_CLEAR_ALL(m) => mission::clear_all(cx, from, m.mission_type),
         MavMessage::MISSION_SET_CURRENT(m) => mission::set_current(cx, m.seq),
-        MavMessage::REQUEST_DATA_STREAM(m) => requests::request_data_stream(cx, &m),
+        MavMessage::REQUEST_DATA_STREAM(m) => return requests::request_data_stream(cx, &m),
         MavMessage::TIMESYNC(m) => requests::timesync(cx, from, &m),
         MavMessage::FILE_TRANSFER_PROTOCOL(m) => ftp::handle(cx, from, &m),
         MavMessage::RC_CHANNELS_OVERRIDE(m) => manual::rc_override(cx, from, &m),

@@ -12,17 +12,21 @@ use mavlink::dialects::ardupilotmega::{
     MavCmd, MavMessage, MavResult, REQUEST_DATA_STREAM_DATA, TIMESYNC_DATA,
 };
 
-use super::Context;
+use super::{Context, Followup};
 use crate::mavlink::outbox::{Destination, Origin};
 use crate::mavlink::raw::CommandRequest;
-use crate::mavlink::streams::Streams;
+use crate::mavlink::streams::{Streams, stream_group};
 
-/// REQUEST_DATA_STREAM: the sender's link gets the group at the rate asked (or not at all).
-pub fn request_data_stream(cx: &mut Context, m: &REQUEST_DATA_STREAM_DATA) {
+/// REQUEST_DATA_STREAM: the sender's link gets the group at the rate asked (or not at all), and,
+/// as ArduPilot writes the channel's stream rates, its endpoint's `SRn_*` follow
+/// ([`Followup::StreamRates`]).
+pub fn request_data_stream(cx: &mut Context, m: &REQUEST_DATA_STREAM_DATA) -> Followup {
     let now = cx.view.time_s;
+    let hz = if m.start_stop != 0 { m.req_message_rate } else { 0 };
     if let Some(streams) = cx.streams.as_deref_mut() {
         streams.request_data_stream(m.req_stream_id, m.req_message_rate, m.start_stop != 0, now);
     }
+    Followup::StreamRates { groups: stream_group(m.req_stream_id), hz }
 }
 
 /// SET_MESSAGE_INTERVAL (param1 message id, param2 µs): DENIED for messages not streamed.
