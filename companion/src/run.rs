@@ -294,11 +294,13 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                     _ => Scene::Still,
                 };
                 let check = checks.check(&received.frame.image, age_s, scene);
-                if let Some(k) = received.frame.intrinsics
-                    && !field_of_view_told
-                {
+                // The camera's field of view: its intrinsics', else the configured one.
+                let hfov_deg = received
+                    .frame
+                    .intrinsics
+                    .map_or(settings.camera_hfov_deg, |k| k.hfov_deg(received.frame.image.width));
+                if received.frame.intrinsics.is_some() && !field_of_view_told {
                     // The policy sees what a 90° camera sees: a wider or narrower one changes its view.
-                    let hfov_deg = k.hfov_deg(received.frame.image.width);
                     if (hfov_deg - CAMERA.hfov_deg).abs() > 3.0 {
                         tracing::warn!(
                             "companion: the camera is {hfov_deg:.1}° wide (its intrinsics); the model was trained behind {:.0}°",
@@ -318,10 +320,6 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                         FrameClock::Autopilot => ts,
                         FrameClock::HostMonotonic => 0,
                     };
-                    let hfov_deg =
-                        received.frame.intrinsics.map_or(settings.camera_hfov_deg, |k| {
-                            k.hfov_deg(received.frame.image.width)
-                        });
                     writer.send(&obstacle::obstacle_distance(
                         &received.frame.image,
                         hfov_deg,

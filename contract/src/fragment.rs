@@ -36,32 +36,42 @@ pub const MAX_FRAME_LEN: usize = HEADER_V2_LEN + 4 * MAX_PIXELS + TRAILER_LEN;
 /// The datagrams that carry `frame` (encoded bytes, counter `counter`), none over `max_datagram`
 /// bytes: the frame itself if it fits, else fragments.
 pub fn datagrams(frame: &[u8], counter: u32, max_datagram: usize) -> Vec<Vec<u8>> {
+    let mut out = Vec::new();
+    for_each_datagram(frame, counter, max_datagram, |d| out.push(d.to_vec()));
+    out
+}
+
+/// Hands `send` each datagram that carries `frame`, as [`datagrams`] makes them, without copying a
+/// frame that fits in one and with one buffer for all its fragments: a sender's path.
+pub fn for_each_datagram(
+    frame: &[u8],
+    counter: u32,
+    max_datagram: usize,
+    mut send: impl FnMut(&[u8]),
+) {
     assert!(
         (FRAGMENT_HEADER_LEN + 1..=MAX_DATAGRAM).contains(&max_datagram),
         "datagrams must hold more than a fragment header and fit in UDP"
     );
     if frame.len() <= max_datagram {
-        return vec![frame.to_vec()];
+        return send(frame);
     }
     let share = max_datagram - FRAGMENT_HEADER_LEN;
     let count = frame.len().div_ceil(share);
     assert!(count <= u16::MAX as usize, "frame too large for {max_datagram}-byte datagrams");
-    frame
-        .chunks(share)
-        .enumerate()
-        .map(|(index, chunk)| {
-            let mut d = Vec::with_capacity(FRAGMENT_HEADER_LEN + chunk.len());
-            d.extend_from_slice(&FRAGMENT_MAGIC);
-            d.extend_from_slice(&[FRAGMENT_VERSION, 0]);
-            d.extend_from_slice(&(index as u16).to_le_bytes());
-            d.extend_from_slice(&(count as u16).to_le_bytes());
-            d.extend_from_slice(&(share as u16).to_le_bytes());
-            d.extend_from_slice(&counter.to_le_bytes());
-            d.extend_from_slice(&(frame.len() as u32).to_le_bytes());
-            d.extend_from_slice(chunk);
-            d
-        })
-        .collect()
+    let mut d = Vec::with_capacity(max_datagram);
+    for (index, chunk) in frame.chunks(share).enumerate() {
+        d.clear();
+        d.extend_from_slice(&FRAGMENT_MAGIC);
+        d.extend_from_slice(&[FRAGMENT_VERSION, 0]);
+        d.extend_from_slice(&(index as u16).to_le_bytes());
+        d.extend_from_slice(&(count as u16).to_le_bytes());
+        d.extend_from_slice(&(share as u16).to_le_bytes());
+        d.extend_from_slice(&counter.to_le_bytes());
+        d.extend_from_slice(&(frame.len() as u32).to_le_bytes());
+        d.extend_from_slice(chunk);
+        send(&d);
+    }
 }
 
 /// Whether a datagram is a fragment (else it should be a whole frame).

@@ -94,14 +94,11 @@ impl DepthSource for UdpSource {
                 match self.fragments.push(&self.buf[..n]) {
                     Ok(Assembled::Pending) if at < deadline => continue,
                     Ok(Assembled::Pending) => return Ok(SourceEvent::Timeout),
-                    Ok(Assembled::Frame(bytes)) => self.frame(&bytes, at),
+                    Ok(Assembled::Frame(bytes)) => decoded(&mut self.recorder, &bytes, at),
                     Err(e) => SourceEvent::Invalid(InvalidFrame::Fragment(e)),
                 }
             } else {
-                let datagram = std::mem::take(&mut self.buf);
-                let event = self.frame(&datagram[..n], at);
-                self.buf = datagram;
-                event
+                decoded(&mut self.recorder, &self.buf[..n], at)
             };
             self.stats.count(&event);
             return Ok(event);
@@ -114,23 +111,23 @@ impl DepthSource for UdpSource {
 }
 
 impl UdpSource {
-    /// The frame in `bytes` (one datagram, or fragments put together), recorded if valid.
-    fn frame(&mut self, bytes: &[u8], at: Instant) -> SourceEvent {
-        match DepthFrame::decode(bytes) {
-            Ok((frame, used)) if used == bytes.len() => {
-                record(&mut self.recorder, bytes);
-                SourceEvent::Frame(Received { frame, at })
-            }
-            Ok((_, used)) => {
-                SourceEvent::Invalid(InvalidFrame::TrailingBytes { got: bytes.len(), frame: used })
-            }
-            Err(e) => SourceEvent::Invalid(e.into()),
-        }
-    }
-
     /// Fragmented frames abandoned unfinished (a fragment lost or overtaken by a newer frame).
     pub fn abandoned_fragmented(&self) -> u64 {
         self.fragments.abandoned
+    }
+}
+
+/// The frame in `bytes` (one datagram, or fragments put together), recorded if valid.
+fn decoded(recorder: &mut Option<Recorder>, bytes: &[u8], at: Instant) -> SourceEvent {
+    match DepthFrame::decode(bytes) {
+        Ok((frame, used)) if used == bytes.len() => {
+            record(recorder, bytes);
+            SourceEvent::Frame(Received { frame, at })
+        }
+        Ok((_, used)) => {
+            SourceEvent::Invalid(InvalidFrame::TrailingBytes { got: bytes.len(), frame: used })
+        }
+        Err(e) => SourceEvent::Invalid(e.into()),
     }
 }
 

@@ -59,14 +59,11 @@ impl DepthOut {
         }
         let (socket, to) = (&self.socket, self.to);
         faults.depth_out(now_s, take.then_some(&self.bytes[..]), |bytes| {
-            if bytes.len() <= fragment::MAX_DATAGRAM {
-                let _ = socket.send_to(bytes, to);
-            } else {
-                let counter = u32::from_le_bytes(bytes[12..16].try_into().expect("a whole frame"));
-                for datagram in fragment::datagrams(bytes, counter, fragment::MAX_DATAGRAM) {
-                    let _ = socket.send_to(&datagram, to);
-                }
-            }
+            // The frame's counter (wire offset 12) groups its fragments, if it needs any.
+            let counter = u32::from_le_bytes(bytes[12..16].try_into().expect("a whole frame"));
+            fragment::for_each_datagram(bytes, counter, fragment::MAX_DATAGRAM, |datagram| {
+                let _ = socket.send_to(datagram, to);
+            });
         });
     }
 

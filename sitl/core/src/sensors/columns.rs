@@ -295,10 +295,9 @@ mod tests {
                     let (sin, cos) = yaw.sin_cos();
                     let dir = [cos / n + sin * u / n, sin / n - cos * u / n];
                     let key = |iv: &Interval| (iv.enter.to_bits(), iv.exit.to_bits(), iv.prism);
-                    let all: Vec<_> = caster.intervals(dir, 20.0).iter().map(key).collect();
-                    let selected: Vec<_> =
+                    let mut all: Vec<_> = caster.intervals(dir, 20.0).iter().map(key).collect();
+                    let mut selected: Vec<_> =
                         caster.column_intervals(c, dir, 20.0).iter().map(key).collect();
-                    let (mut all, mut selected) = (all, selected);
                     all.sort_unstable();
                     selected.sort_unstable();
                     assert_eq!(selected, all, "{name} at {origin:?}, yaw {yaw}, column {c}");

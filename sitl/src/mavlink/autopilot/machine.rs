@@ -115,11 +115,6 @@ impl Autopilot {
         self.proximity = scan;
     }
 
-    /// Whether the proximity sensor has reported within its timeout (SYS_STATUS, pre-arm).
-    pub fn proximity_fresh(&self, now_s: f64) -> bool {
-        self.proximity.is_fresh(now_s)
-    }
-
     /// What GUIDED flies now (world ENU; see [`Guided::target`]), `None` outside GUIDED.
     pub fn guided_now(&self) -> Option<GuidedTarget> {
         (self.mode == Mode::Guided).then(|| self.guided.target(self.core.hold))
