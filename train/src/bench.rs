@@ -86,7 +86,7 @@ pub fn run(
     for i in 0..updates + 3 {
         replay.sample(&mut rng, &mut batch);
         let t = Instant::now();
-        (online, _, _) = learner.update(online, &target, config.learning_rate, &batch, &config);
+        (online, _, _) = learner.update(online, &target, config.learning_rate, &mut batch, &config);
         if i >= 3 {
             timed += t.elapsed().as_secs_f64(); // the first updates warm caches up
         }

@@ -82,6 +82,18 @@ pub struct Config {
     /// online network (1 = the hard copy of DQN; CleanRL's `tau`).
     #[arg(long, default_value_t = Config::default().tau)]
     pub tau: f32,
+    /// Prioritised replay's exponent α (Schaul et al. 2016): the agent's transitions are replayed
+    /// with chance ∝ (|TD error| + `priority_epsilon`)^α (0 = uniform, the paper's; demonstrations
+    /// stay uniform in their own share).
+    #[arg(long, default_value_t = Config::default().priority_alpha)]
+    pub priority_alpha: f32,
+    /// Prioritised replay's importance-sampling exponent β at step 0, rising linearly to 1 at
+    /// `total_steps` (full correction of the sampling bias by the end).
+    #[arg(long, default_value_t = Config::default().priority_beta_start)]
+    pub priority_beta_start: f32,
+    /// Added to every |TD error| so that no transition's priority is 0.
+    #[arg(long, default_value_t = Config::default().priority_epsilon)]
+    pub priority_epsilon: f32,
     /// Transitions per gradient update.
     #[arg(long, default_value_t = Config::default().batch_size)]
     pub batch_size: usize,
@@ -191,6 +203,9 @@ impl Default for Config {
             target_network_frequency: 2_000,
             tau: 1.0,
             shift_px: 0,
+            priority_alpha: 0.0,
+            priority_beta_start: 0.4,
+            priority_epsilon: 0.01,
             batch_size: 64,
             start_e: 1.0,
             end_e: 0.02,
@@ -346,6 +361,16 @@ impl Config {
         if !(self.tau > 0.0 && self.tau <= 1.0) {
             return bad("tau must lie in (0, 1]");
         }
+        let unit = 0.0..=1.0;
+        let priorities_ok = unit.contains(&self.priority_alpha)
+            && unit.contains(&self.priority_beta_start)
+            && self.priority_epsilon > 0.0
+            && self.priority_epsilon.is_finite();
+        if !priorities_ok {
+            return bad(
+                "priority_alpha and priority_beta_start lie in [0, 1]; priority_epsilon > 0",
+            );
+        }
         if self.learning_rate_end.is_some_and(|lr| lr.is_nan() || lr <= 0.0) {
             return bad("learning_rate_end must be positive");
         }
@@ -364,6 +389,18 @@ impl Config {
         let Some(end) = self.learning_rate_end else { return self.learning_rate };
         let t = (step as f64 / self.total_steps.max(1) as f64).min(1.0);
         self.learning_rate + t * (end - self.learning_rate)
+    }
+
+    /// Whether the agent's replay is prioritised.
+    pub fn prioritized(&self) -> bool {
+        self.priority_alpha > 0.0
+    }
+
+    /// Prioritised replay's β after `step` environment steps: linear from `priority_beta_start`
+    /// to 1 over `total_steps`, then 1.
+    pub fn priority_beta_at(&self, step: usize) -> f32 {
+        let t = (step as f32 / self.total_steps.max(1) as f32).min(1.0);
+        self.priority_beta_start + t * (1.0 - self.priority_beta_start)
     }
 
     /// Epsilon after `step` environment steps: linear from `start_e` to `end_e`, then flat.

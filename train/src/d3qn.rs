@@ -129,12 +129,14 @@ fn target_update(target: QNet, online: &QNet, tau: f32) -> QNet {
     if tau >= 1.0 { online.clone() } else { target.blended_toward(online, tau) }
 }
 
-/// Fills `batch`: `demo_share` of it from `demos` (when there are any), the rest from `replay`.
+/// Fills `batch`: `demo_share` of it from `demos` (when there are any), the rest from `replay`
+/// (by priority at `beta` when it is prioritised).
 fn sample_batch(
     rng: &mut ChaCha8Rng,
     replay: &ReplayBuffer,
     demos: Option<&ReplayBuffer>,
     demo_share: f32,
+    beta: f32,
     batch: &mut Batch,
 ) {
     let k = match demos {
@@ -145,7 +147,11 @@ fn sample_batch(
         }
         _ => 0,
     };
-    replay.sample_into(rng, batch, k..batch.size);
+    if replay.is_prioritized() {
+        replay.sample_prioritized_into(rng, batch, k..batch.size, beta);
+    } else {
+        replay.sample_into(rng, batch, k..batch.size);
+    }
 }
 
 /// Trains a policy on `envs` (as many as `config.num_envs`), evaluating on `eval_envs` (one per
@@ -170,7 +176,12 @@ pub fn train<E: Env>(
     let (mut learner, mut online, mut target, mut state) =
         start_or_resume(config, resume, device.clone())?;
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ state.global_step as u64);
-    let mut replay = ReplayBuffer::new(config.buffer_size, obs_len);
+    let mut replay = if config.prioritized() {
+        let (alpha, epsilon) = (config.priority_alpha, config.priority_epsilon);
+        ReplayBuffer::prioritized(config.buffer_size, obs_len, alpha, epsilon)
+    } else {
+        ReplayBuffer::new(config.buffer_size, obs_len)
+    };
     let mut batch = Batch::new(config.batch_size, obs_len);
     let demos = (config.demo_episodes > 0).then(|| demonstrations(&mut envs, config));
     let tutor = config.label_own_steps.then(|| Tutor::of(config));
@@ -223,11 +234,14 @@ pub fn train<E: Env>(
             let due =
                 state.global_step / config.train_frequency - step_before / config.train_frequency;
             for _ in 0..due {
-                sample_batch(&mut rng, &replay, demos.as_ref(), config.demo_share, &mut batch);
+                let beta = config.priority_beta_at(state.global_step);
+                let share = config.demo_share;
+                sample_batch(&mut rng, &replay, demos.as_ref(), share, beta, &mut batch);
                 batch.shift_randomly(&mut rng, shape.height, shape.width, config.shift_px);
                 let learning_rate = config.learning_rate_at(state.global_step);
                 (online, last_loss, last_q) =
-                    learner.update(online, &target, learning_rate, &batch, config);
+                    learner.update(online, &target, learning_rate, &mut batch, config);
+                replay.update_priorities(&batch);
                 state.updates += 1;
                 if state.updates % 100 == 0 {
                     logs.update(

@@ -48,13 +48,14 @@ impl Learner {
     }
 
     /// One gradient step on one minibatch at `learning_rate`; returns the new online network, the
-    /// loss and the mean `Q(s, a)` of the batch.
+    /// loss and the mean `Q(s, a)` of the batch. With prioritised replay each row's TD loss is
+    /// weighted by `batch.weights` and its TD error written to `batch.td_errors`.
     pub fn update(
         &mut self,
         online: QNet,
         target: &QNet,
         learning_rate: f64,
-        batch: &Batch,
+        batch: &mut Batch,
         config: &Config,
     ) -> (QNet, f32, f32) {
         let Self { optimizer, huber, shape, device, ad_device } = self;
@@ -74,8 +75,21 @@ impl Learner {
             Tensor::<2, Int>::from_data(TensorData::new(batch.actions.clone(), [b, 1]), ad_device);
         let q_all = online.forward(obs);
         let q_sa = q_all.clone().gather(1, actions);
+        if config.prioritized() {
+            let q = q_sa.clone().inner().into_data().try_to_vec::<f32>().expect("f32 Q-values");
+            for ((td, y), q) in batch.td_errors.iter_mut().zip(&y).zip(q) {
+                *td = y - q;
+            }
+        }
         let y = Tensor::<2>::from_data(TensorData::new(y, [b, 1]), ad_device);
-        let mut loss = huber.forward(q_sa.clone(), y, Reduction::Mean);
+        let mut loss = if config.prioritized() {
+            // Importance-sampling weights undo the bias of drawing by priority (Schaul et al.).
+            let weights = TensorData::new(batch.weights.clone(), [b, 1]);
+            let weights = Tensor::<2>::from_data(weights, ad_device);
+            (huber.forward_no_reduction(q_sa.clone(), y) * weights).mean()
+        } else {
+            huber.forward(q_sa.clone(), y, Reduction::Mean)
+        };
         // DQfD's large-margin term on the rows the teacher labelled (its demonstrations, and with
         // `label_own_steps` the learner's own steps): the teacher's action leads by the margin.
         let labelled = batch.labels.iter().filter(|&&l| l != NO_LABEL).count();

@@ -7,7 +7,7 @@
 //!   paper's reward.
 //! - [`env`]: the paper's MDP on [`sitl::sim::Simulator`], and the [`env::Env`] trait.
 //! - [`net`]: the dueling Q-network (burn, Flex CPU backend) and its weights as plain arrays.
-//! - [`replay`]: the replay buffer.
+//! - [`replay`]: the replay buffer (uniform or prioritised, on a [`sum_tree`]).
 //! - [`learner`]: one gradient step (Adam, the TD and margin losses, distillation's regression).
 //! - [`d3qn`]: the training loop, top to bottom.
 //! - [`demos`]: DQfD's teacher and demonstrations.
@@ -42,6 +42,7 @@ pub mod progress;
 pub mod reactive;
 pub mod replay;
 pub mod run;
+pub mod sum_tree;
 pub mod task;
 
 /// What a command body returns: any error, which `train` prints and exits on.

@@ -1,4 +1,5 @@
-//! A uniform replay buffer of transitions, observations stored as bytes.
+//! The replay buffer of transitions, observations stored as bytes: uniform, as in the paper, or
+//! prioritised by TD error (Schaul et al. 2016, proportional variant) with `priority_alpha > 0`.
 //!
 //! Observations are normalised depths in (0, 1]; stored as `round(255·x)` they take a quarter of
 //! the memory (100k transitions ≈ 600 MB instead of 2.4 GB) at a resolution of 4 cm over the
@@ -8,6 +9,8 @@
 use std::collections::VecDeque;
 
 use rand::RngExt;
+
+use crate::sum_tree::SumTree;
 
 /// One sampled minibatch, decoded to floats, in buffers reused across updates.
 #[derive(Debug, Clone)]
@@ -28,6 +31,16 @@ pub struct Batch {
     /// The teacher's action for each row, −1 where it gave none: the large-margin term applies
     /// to labelled rows only (demonstrations are labelled with their own action).
     pub labels: Vec<i64>,
+    /// `[size]` importance-sampling weight of each row's loss: 1 for uniformly drawn rows,
+    /// `(N·P(i))^−β` normalised to at most 1 for prioritised ones.
+    pub weights: Vec<f32>,
+    /// `[size]` the slot each row came from in its buffer (for the priority update).
+    pub slots: Vec<usize>,
+    /// The rows drawn by priority; the learner's TD errors on them become their new priorities.
+    pub prioritized_rows: std::ops::Range<usize>,
+    /// `[size]` the last update's TD error `y − Q(s, a)` per row (filled by the learner when the
+    /// run prioritises).
+    pub td_errors: Vec<f32>,
 }
 
 impl Batch {
@@ -41,6 +54,10 @@ impl Batch {
             rewards: vec![0.0; size],
             discounts: vec![0.0; size],
             labels: vec![NO_LABEL; size],
+            weights: vec![1.0; size],
+            slots: vec![0; size],
+            prioritized_rows: 0..0,
+            td_errors: vec![0.0; size],
         }
     }
 }
@@ -109,6 +126,19 @@ pub struct ReplayBuffer {
     labels: Vec<u8>,
     rewards: Vec<f32>,
     discounts: Vec<f32>,
+    /// With prioritised replay: each slot's priority `p^α`.
+    priorities: Option<Priorities>,
+}
+
+/// Prioritised replay's state (Schaul et al. 2016): slot `i` is drawn with chance
+/// `p_i^α / Σ p^α`, `p_i = |TD error| + ε`; a new transition gets the largest `p` seen so far,
+/// so it is replayed at least once soon.
+#[derive(Debug, Clone)]
+struct Priorities {
+    tree: SumTree,
+    alpha: f32,
+    epsilon: f32,
+    max: f32,
 }
 
 /// A row without a teacher's action.
@@ -143,7 +173,24 @@ impl ReplayBuffer {
             labels: vec![NO_LABEL_BYTE; capacity],
             rewards: vec![0.0; capacity],
             discounts: vec![0.0; capacity],
+            priorities: None,
         }
+    }
+
+    /// A buffer as [`ReplayBuffer::new`] that samples by priority `(|TD error| + epsilon)^alpha`
+    /// ([`ReplayBuffer::sample_prioritized_into`]); `alpha` 0 would be uniform.
+    pub fn prioritized(capacity: usize, obs_len: usize, alpha: f32, epsilon: f32) -> Self {
+        assert!(alpha > 0.0 && epsilon > 0.0, "priorities need alpha and epsilon above 0");
+        let tree = SumTree::new(capacity);
+        Self {
+            priorities: Some(Priorities { tree, alpha, epsilon, max: 1.0 }),
+            ..Self::new(capacity, obs_len)
+        }
+    }
+
+    /// Whether the buffer samples by priority.
+    pub fn is_prioritized(&self) -> bool {
+        self.priorities.is_some()
     }
 
     /// Transitions held.
@@ -196,6 +243,9 @@ impl ReplayBuffer {
         self.labels[i] = label.map_or(NO_LABEL_BYTE, |a| a as u8);
         self.rewards[i] = reward;
         self.discounts[i] = discount;
+        if let Some(p) = &mut self.priorities {
+            p.tree.set(i, (p.max as f64).powf(p.alpha as f64));
+        }
         self.next = (i + 1) % self.capacity;
         self.len = (self.len + 1).min(self.capacity);
     }
@@ -203,10 +253,11 @@ impl ReplayBuffer {
     /// Fills `batch` with `batch.size` transitions drawn uniformly with replacement.
     pub fn sample(&self, rng: &mut impl rand::Rng, batch: &mut Batch) {
         self.sample_into(rng, batch, 0..batch.size);
+        batch.prioritized_rows = 0..0;
     }
 
     /// Fills rows `rows` of `batch` with transitions drawn uniformly with replacement (a batch
-    /// can mix buffers: demonstrations and the agent's own flights).
+    /// can mix buffers: demonstrations and the agent's own flights); their weights are 1.
     pub fn sample_into(
         &self,
         rng: &mut impl rand::Rng,
@@ -214,26 +265,74 @@ impl ReplayBuffer {
         rows: std::ops::Range<usize>,
     ) {
         assert!(!self.is_empty(), "cannot sample an empty replay buffer");
-        let n = self.obs_len;
         for k in rows {
-            let i = rng.random_range(0..self.len);
-            for (dst, &b) in
-                batch.obs[k * n..(k + 1) * n].iter_mut().zip(&self.obs[i * n..(i + 1) * n])
-            {
-                *dst = decode(b);
-            }
-            let src = &self.next_obs[i * n..(i + 1) * n];
-            for (dst, &b) in batch.next_obs[k * n..(k + 1) * n].iter_mut().zip(src) {
-                *dst = decode(b);
-            }
-            batch.actions[k] = self.actions[i] as i64;
-            batch.labels[k] = match self.labels[i] {
-                NO_LABEL_BYTE => NO_LABEL,
-                a => a as i64,
-            };
-            batch.rewards[k] = self.rewards[i];
-            batch.discounts[k] = self.discounts[i];
+            self.copy_row(rng.random_range(0..self.len), batch, k);
+            batch.weights[k] = 1.0;
         }
+    }
+
+    /// Fills rows `rows` of `batch` by priority, stratified as Schaul et al. do (one draw from
+    /// each of `rows.len()` equal slices of the total priority), with importance-sampling weights
+    /// `(N·P(i))^−beta` divided by the largest among these rows, so weights only ever shrink a
+    /// row's step. The rows become `batch.prioritized_rows`.
+    pub fn sample_prioritized_into(
+        &self,
+        rng: &mut impl rand::Rng,
+        batch: &mut Batch,
+        rows: std::ops::Range<usize>,
+        beta: f32,
+    ) {
+        let p = self.priorities.as_ref().expect("a prioritised buffer");
+        assert!(!self.is_empty(), "cannot sample an empty replay buffer");
+        let (total, m) = (p.tree.total(), rows.len().max(1) as f64);
+        let mut largest = 0.0f32;
+        for (j, k) in rows.clone().enumerate() {
+            let mass = (j as f64 + rng.random::<f64>()) * total / m;
+            let i = p.tree.find(mass);
+            self.copy_row(i, batch, k);
+            let probability = p.tree.priority(i) / total;
+            let weight = ((self.len as f64 * probability).powf(-beta as f64)) as f32;
+            batch.weights[k] = weight;
+            largest = largest.max(weight);
+        }
+        for w in &mut batch.weights[rows.clone()] {
+            *w /= largest;
+        }
+        batch.prioritized_rows = rows;
+    }
+
+    /// After an update: the TD errors of `batch`'s prioritised rows become their slots'
+    /// priorities (a slot drawn twice keeps the later row's).
+    pub fn update_priorities(&mut self, batch: &Batch) {
+        let Some(p) = &mut self.priorities else { return };
+        for k in batch.prioritized_rows.clone() {
+            let error = batch.td_errors[k].abs();
+            // A non-finite error (a diverged network) must not poison the tree: the largest seen.
+            let priority = if error.is_finite() { error + p.epsilon } else { p.max };
+            p.max = p.max.max(priority);
+            p.tree.set(batch.slots[k], (priority as f64).powf(p.alpha as f64));
+        }
+    }
+
+    /// Decodes slot `i` into row `k` of `batch`.
+    fn copy_row(&self, i: usize, batch: &mut Batch, k: usize) {
+        let n = self.obs_len;
+        for (dst, &b) in batch.obs[k * n..(k + 1) * n].iter_mut().zip(&self.obs[i * n..(i + 1) * n])
+        {
+            *dst = decode(b);
+        }
+        let src = &self.next_obs[i * n..(i + 1) * n];
+        for (dst, &b) in batch.next_obs[k * n..(k + 1) * n].iter_mut().zip(src) {
+            *dst = decode(b);
+        }
+        batch.actions[k] = self.actions[i] as i64;
+        batch.labels[k] = match self.labels[i] {
+            NO_LABEL_BYTE => NO_LABEL,
+            a => a as i64,
+        };
+        batch.rewards[k] = self.rewards[i];
+        batch.discounts[k] = self.discounts[i];
+        batch.slots[k] = i;
     }
 }
 
@@ -451,5 +550,72 @@ mod tests {
             assert_eq!(batch.actions[k], t);
             assert_eq!(batch.labels[k], if t % 2 == 0 { 9 - t } else { NO_LABEL }, "row {t}");
         }
+    }
+
+    #[test]
+    fn prioritised_draws_follow_td_errors_and_weights_undo_the_bias() {
+        // Four transitions told apart by their reward; after one update their TD errors are
+        // 0, 1, 3 and 6, so with alpha 1 and epsilon 1 the priorities are 1, 2, 4 and 7.
+        let mut buf = ReplayBuffer::prioritized(4, 1, 1.0, 1.0);
+        for t in 0..4 {
+            buf.push(&[0.5], t, t as f32, &[0.5], 0.9);
+        }
+        let mut batch = Batch::new(4, 1);
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        // New transitions share the largest priority so far: every slot is equally likely.
+        buf.sample_prioritized_into(&mut rng, &mut batch, 0..4, 1.0);
+        assert_eq!(batch.prioritized_rows, 0..4);
+        assert!(batch.weights.iter().all(|&w| (w - 1.0).abs() < 1e-6), "{:?}", batch.weights);
+        let errors = [0.0, 1.0, -3.0, 6.0];
+        batch.slots = vec![0, 1, 2, 3];
+        batch.td_errors = errors.to_vec();
+        buf.update_priorities(&batch);
+
+        let mut counts = [0usize; 4];
+        let mut weight_of = [0.0f32; 4];
+        let mut big = Batch::new(64, 1);
+        for _ in 0..1000 {
+            buf.sample_prioritized_into(&mut rng, &mut big, 8..64, 0.5);
+            assert_eq!(big.prioritized_rows, 8..64);
+            for k in 8..64 {
+                let t = big.rewards[k] as usize;
+                assert_eq!(big.slots[k], t, "the row's slot is where it came from");
+                counts[t] += 1;
+                weight_of[t] = big.weights[k];
+            }
+        }
+        let n = counts.iter().sum::<usize>() as f32;
+        for (t, want) in [1.0f32, 2.0, 4.0, 7.0].iter().map(|p| p / 14.0).enumerate() {
+            let got = counts[t] as f32 / n;
+            assert!((got - want).abs() < 0.01, "slot {t}: drawn {got}, P = {want}");
+        }
+        // w ∝ (N·P)^−β, the largest (slot 0's, the least likely) being 1.
+        for (t, p) in [1.0f32, 2.0, 4.0, 7.0].into_iter().enumerate() {
+            let want = (p / 1.0f32).powf(-0.5);
+            assert!((weight_of[t] - want).abs() < 1e-5, "slot {t}: {} vs {want}", weight_of[t]);
+        }
+        // A new transition goes in at the largest priority seen (6 + 1), overwriting slot 0.
+        buf.push(&[0.5], 9, 9.0, &[0.5], 0.9);
+        let p = buf.priorities.as_ref().unwrap();
+        assert_eq!(p.tree.priority(0), 7.0);
+        // Uniform sampling leaves no prioritised rows behind and weighs every row 1.
+        buf.sample(&mut rng, &mut big);
+        assert!(big.prioritized_rows.is_empty() && big.weights.iter().all(|&w| w == 1.0));
+    }
+
+    #[test]
+    fn a_non_finite_td_error_keeps_the_tree_usable() {
+        let mut buf = ReplayBuffer::prioritized(2, 1, 0.6, 0.01);
+        buf.push(&[0.1], 0, 0.0, &[0.1], 0.9);
+        buf.push(&[0.2], 1, 1.0, &[0.2], 0.9);
+        let mut batch = Batch::new(2, 1);
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        buf.sample_prioritized_into(&mut rng, &mut batch, 0..2, 0.4);
+        batch.td_errors = vec![f32::NAN, f32::INFINITY];
+        buf.update_priorities(&batch);
+        let tree = &buf.priorities.as_ref().unwrap().tree;
+        assert!(tree.total().is_finite() && tree.total() > 0.0);
+        buf.sample_prioritized_into(&mut rng, &mut batch, 0..2, 0.4);
+        assert!(batch.weights.iter().all(|w| w.is_finite() && *w > 0.0));
     }
 }

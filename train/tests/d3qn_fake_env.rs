@@ -96,6 +96,37 @@ fn small_config(total_steps: usize) -> Config {
     }
 }
 
+/// The checkpoint's greedy policy is "bright → 2, dark → 7", and the run's last evaluation
+/// earned nearly all of the 8 reward an episode holds.
+fn assert_greedy_is_optimal(ckpt: &std::path::Path, config: &Config, summary: &d3qn::Summary) {
+    let device = Device::flex();
+    let net = checkpoint::load_net(ckpt, "online", config, &device).unwrap();
+    let shape = config.net_shape();
+    for (pixel, right) in [(0.9f32, 2usize), (0.2, 7)] {
+        let obs = vec![pixel; shape.input_len()];
+        let q = net
+            .forward(observations_tensor(&obs, 1, &shape, &device))
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
+        assert_eq!(argmax(&q), Some(right), "picture {pixel}: Q = {q:?}");
+    }
+    let greedy = summary.last_eval[0].mean_return;
+    assert!(greedy > 7.0, "greedy return {greedy}");
+}
+
+#[test]
+fn prioritised_replay_learns_the_right_action() {
+    let _turn = flex_rng();
+    let dir = std::env::temp_dir().join(format!("train-fake-per-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let config = Config { priority_alpha: 0.6, ..small_config(3_000) };
+    let envs = vec![TwoPictures::new(1), TwoPictures::new(2)];
+    let summary = d3qn::train(&config, envs, vec![TwoPictures::new(3)], &dir, None, false).unwrap();
+    assert_greedy_is_optimal(&dir.join("checkpoint"), &config, &summary);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn learns_the_right_action_and_resumes() {
     let _turn = flex_rng();
@@ -116,23 +147,7 @@ fn learns_the_right_action_and_resumes() {
     let (saved, state) = checkpoint::load_meta(&ckpt).unwrap();
     assert_eq!(saved, config);
     assert_eq!(state.global_step, 3_000);
-    let device = Device::flex();
-    let net = checkpoint::load_net(&ckpt, "online", &config, &device).unwrap();
-    let shape = config.net_shape();
-    for (pixel, right) in [(0.9f32, 2usize), (0.2, 7)] {
-        let obs = vec![pixel; shape.input_len()];
-        let q = net
-            .forward(observations_tensor(&obs, 1, &shape, &device))
-            .into_data()
-            .try_to_vec::<f32>()
-            .unwrap();
-        assert_eq!(argmax(&q), Some(right), "picture {pixel}: Q = {q:?}");
-    }
-    assert!(
-        summary.last_eval[0].mean_return > 7.0,
-        "greedy return {}",
-        summary.last_eval[0].mean_return
-    );
+    assert_greedy_is_optimal(&ckpt, &config, &summary);
 
     // Resume for 600 more steps: counters go on, the logs grow.
     let rows_before = std::fs::read_to_string(dir.join("episodes.csv")).unwrap().lines().count();
@@ -206,8 +221,9 @@ fn the_large_margin_term_teaches_the_teachers_action() {
     batch.next_obs.fill(0.5);
     batch.actions.fill(2);
     batch.discounts.fill(0.0);
+    let first_obs = batch.obs[..n].to_vec();
     let q_of = |net: &QNet| -> Vec<f32> {
-        net.forward(observations_tensor(&batch.obs[..n], 1, &shape, &device))
+        net.forward(observations_tensor(&first_obs, 1, &shape, &device))
             .into_data()
             .try_to_vec::<f32>()
             .unwrap()
@@ -225,10 +241,10 @@ fn the_large_margin_term_teaches_the_teachers_action() {
         learner::Learner::new(&config, device.clone()),
     );
     let td_only =
-        td_learner.update(online.clone(), &target, config.learning_rate, &batch, &config).1;
+        td_learner.update(online.clone(), &target, config.learning_rate, &mut batch, &config).1;
     batch.labels.fill(4);
     let (mut online, with_margin, _) =
-        demo_learner.update(online, &target, config.learning_rate, &batch, &config);
+        demo_learner.update(online, &target, config.learning_rate, &mut batch, &config);
     assert!(by_hand > 0.0, "a fresh network does not already lead by the margin: {q:?}");
     assert!(
         (with_margin - td_only - by_hand).abs() < 1e-4,
@@ -238,7 +254,7 @@ fn the_large_margin_term_teaches_the_teachers_action() {
 
     for _ in 0..300 {
         (online, _, _) =
-            demo_learner.update(online, &target, config.learning_rate, &batch, &config);
+            demo_learner.update(online, &target, config.learning_rate, &mut batch, &config);
     }
     let q = q_of(&online.valid());
     let best_other = q.iter().enumerate().filter(|(a, _)| *a != 4).map(|(_, &v)| v);
