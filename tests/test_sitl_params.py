@@ -117,21 +117,15 @@ def test_a_fence_breach_in_guided_triggers_rtl_and_is_reported(vehicle):
     vehicle.takeoff(1.0)
     # Pushed out at 1 m/s towards the middle of the room (map A faces it), as a companion would,
     # until RTL; meanwhile FENCE_STATUS and SYS_STATUS report the breach.
-    seen = {}
-    end = time.time() + 15
-    while len(seen) < 3:
-        assert time.time() < end, f"saw only {sorted(seen)}"
-        if "rtl" not in seen:
-            vehicle.body_velocity(1.0)
-        m = vehicle.recv(["HEARTBEAT", "FENCE_STATUS", "SYS_STATUS"], timeout=0.1)
-        if m is None:
-            continue
-        if m.get_type() == "HEARTBEAT" and m.custom_mode == RTL:
-            seen["rtl"] = m
-        elif m.get_type() == "FENCE_STATUS" and m.breach_status == 1:
-            seen["fence_status"] = m
-        elif m.get_type() == "SYS_STATUS" and not m.onboard_control_sensors_health & fence:
-            seen["sys_status"] = m
+    seen = vehicle.fly_until(
+        lambda: vehicle.body_velocity(1.0),
+        {
+            "rtl": ("HEARTBEAT", lambda m: m.custom_mode == RTL),
+            "fence_status": ("FENCE_STATUS", lambda m: m.breach_status == 1),
+            "sys_status": ("SYS_STATUS", lambda m: not m.onboard_control_sensors_health & fence),
+        },
+        stop_sending="rtl",
+    )
     assert vehicle.statustext("Circle fence breached") is not None
     status = seen["fence_status"]
     assert status.breach_type == mavlink.FENCE_BREACH_BOUNDARY and status.breach_count == 1

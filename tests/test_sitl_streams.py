@@ -1,7 +1,10 @@
 """What a bare ground station gets from the `sitl` binary without asking, as tools that fly ArduCopter
 SITL expect (MAVSDK waits on GPS_RAW_INT, DroneKit's `is_armable` on EKF_STATUS_REPORT): GPS,
 battery, EKF, RC and servo outputs streamed by default; GUIDED's target as POSITION_TARGET_LOCAL_NED;
-GPS_GLOBAL_ORIGIN on request. Fixtures in conftest.py (5× speed-up: one wall second is five simulated)."""
+GPS_GLOBAL_ORIGIN on request; ATTITUDE_QUATERNION when asked. Fixtures in conftest.py (5× speed-up: one
+wall second is five simulated)."""
+
+import math
 
 from helpers.sitl import mavlink
 
@@ -75,3 +78,27 @@ def test_gps_global_origin_on_request(vehicle):
     assert origin is not None
     assert abs(origin.latitude / 1e7 - -35.363261) < 1e-6 and abs(origin.longitude / 1e7 - 149.165230) < 1e-6
     assert origin.altitude == 584_000  # mm AMSL: home (the spawn, on the floor)
+
+
+def test_attitude_quaternion_when_asked(vehicle):
+    """ATTITUDE_QUATERNION, in no stream group on ArduCopter, comes only when SET_MESSAGE_INTERVAL asks
+    for it (MAVSDK's set_rate_attitude_quaternion), as ATTITUDE's angles and rates."""
+    assert vehicle.recv("ATTITUDE_QUATERNION", timeout=1) is None, "off until asked"
+    ack = vehicle.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, 100_000)
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    stream = [vehicle.recv("ATTITUDE_QUATERNION", timeout=3) for _ in range(21)]
+    assert None not in stream, "the stream stopped"
+    first, last = stream[0], stream[-1]
+    mean_interval_ms = (last.time_boot_ms - first.time_boot_ms) / 20
+    assert abs(mean_interval_ms - 100) < 2, f"{mean_interval_ms} ms apart, asked 100"
+    # Level, facing map A's 45 deg (NED yaw 45 deg): a rotation of 45 deg about down.
+    q = (last.q1, last.q2, last.q3, last.q4)
+    attitude = vehicle.recv("ATTITUDE")
+    yaw = math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
+    assert abs(sum(c * c for c in q) - 1) < 1e-5 and abs(q[1]) < 1e-3 and abs(q[2]) < 1e-3, q
+    assert abs(yaw - attitude.yaw) < 1e-3 and abs(math.degrees(yaw) - 45) < 0.5, (yaw, attitude.yaw)
+    assert list(last.repr_offset_q) == [0.0] * 4
+    ack = vehicle.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, -1)
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    vehicle.recv("ATTITUDE", timeout=1)  # whatever was on its way
+    assert vehicle.recv("ATTITUDE_QUATERNION", timeout=1) is None, "stopped by interval -1"

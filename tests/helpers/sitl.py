@@ -193,6 +193,23 @@ class Vehicle:
             self.body_velocity(forward, yaw_rate_cw)
             self.recv("HEARTBEAT", timeout=1.0 / hz)  # drains the link while waiting
 
+    def fly_until(self, send, wanted: dict, stop_sending: str, timeout: float = 15.0) -> dict:
+        """Reads until one message has been seen for each entry of `wanted` (name: (message type,
+        condition)), calling `send()` (a setpoint) before each read until the one named
+        `stop_sending` has been seen; returns the messages by name (fails after `timeout` s)."""
+        seen = {}
+        types = sorted({kind for kind, _ in wanted.values()})
+        end = time.time() + timeout
+        while len(seen) < len(wanted):
+            assert time.time() < end, f"saw only {sorted(seen)}; texts {self.texts}"
+            if stop_sending not in seen:
+                send()
+            m = self.recv(types, timeout=0.1)
+            for name, (kind, cond) in wanted.items():
+                if m is not None and name not in seen and m.get_type() == kind and cond(m):
+                    seen[name] = m
+        return seen
+
     def statustext(self, contains: str, timeout: float = 10.0):
         for t in self.texts:
             if contains.lower() in t.lower():

@@ -9,8 +9,8 @@
 //!   [`options`]: the command line and [`RunConfig`].
 //! - The protocol: [`gcs`] dispatches each message to its handler (commands, parameters,
 //!   missions, guided targets, telemetry requests, MAVFTP), replies going to an [`outbox`];
-//!   [`mission`]: the mission store and its protocol, [`mission_command`]: its items decoded
-//!   for the autopilot; [`params`]: the parameter table, [`link_params`]: its per-endpoint
+//!   [`mission`]: the mission and fence stores and their protocol, [`mission_command`]: mission
+//!   items decoded for the autopilot, [`fence_items`]: fence items read, checked and made zones; [`params`]: the parameter table, [`link_params`]: its per-endpoint
 //!   part (`SRn_*`, `SERIALn_*`);
 //!   [`streams`]: per-link rates; [`telemetry`]: messages built from a snapshot;
 //!   [`routing`]: ArduPilot's routing rules; [`faults`]: `SIM_DEPTH_*`/`SIM_LINK_*` injection;
@@ -27,6 +27,7 @@ pub mod autopilot;
 pub mod copter;
 pub mod depth_out;
 pub mod faults;
+pub mod fence_items;
 pub mod framing;
 pub mod gcs;
 pub mod geo;

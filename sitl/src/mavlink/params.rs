@@ -125,11 +125,12 @@ params! {
     SIM_LINK_MASK = "SIM_LINK_MASK", Int32, 0.0, 65535.0, "links the SIM_LINK_* faults hit: bit i = the i-th --mavlink endpoint";
     SYSID_THISMAV = "SYSID_THISMAV", Int16, 1.0, 255.0, "this vehicle's MAVLink system id (at once; ArduCopter: after a reboot)";
     FENCE_ENABLE = "FENCE_ENABLE", Int8, 0.0, 1.0, "1 = the fence is on";
-    FENCE_TYPE = "FENCE_TYPE", Int8, 0.0, 15.0, "fences: 1 max altitude, 2 circle around home, 4 polygon (none can be uploaded); 8 (min altitude) refused";
+    FENCE_TYPE = "FENCE_TYPE", Int8, 0.0, 15.0, "fences: 1 max altitude, 2 circle around home, 4 polygon (the uploaded fence's zones), 8 min altitude";
     FENCE_ACTION = "FENCE_ACTION", Int8, 0.0, 5.0, "on a breach: 0 report, 1 RTL or land, 2 land, 3 SmartRTL (= RTL here) or land, 4 brake or land, 5 SmartRTL (= land here)";
     FENCE_ALT_MAX = "FENCE_ALT_MAX", Real32, 0.5, 1000.0, "max altitude fence, m above home";
+    FENCE_ALT_MIN = "FENCE_ALT_MIN", Real32, -100.0, 100.0, "min altitude fence, m above home (on once FENCE_MARGIN above it, off when landing)";
     FENCE_RADIUS = "FENCE_RADIUS", Real32, 1.0, 10_000.0, "circle fence radius around home, m";
-    FENCE_MARGIN = "FENCE_MARGIN", Real32, 0.0, 10.0, "distance to keep from the fence, m (pre-arm: not over FENCE_RADIUS)";
+    FENCE_MARGIN = "FENCE_MARGIN", Real32, 0.0, 10.0, "distance to keep from the fence, m (pre-arm: not over FENCE_RADIUS or an inclusion circle's radius; the min altitude fence enables this far above FENCE_ALT_MIN)";
     PRX1_TYPE = "PRX1_TYPE", Int8, 0.0, 2.0, "proximity sensor: 0 none, 2 MAVLink (OBSTACLE_DISTANCE, as the companion sends); 1 refused";
     AVOID_ENABLE = "AVOID_ENABLE", Int8, 0.0, 7.0, "avoidance sources: 2 = proximity (1 fence, 4 beacon: not simulated)";
     AVOID_MARGIN = "AVOID_MARGIN", Real32, 0.0, 10.0, "distance to keep from proximity obstacles, m";
@@ -146,9 +147,6 @@ fn def(index: usize) -> Option<&'static ParamDef> {
 fn check(index: usize, value: f32) -> Result<(), String> {
     if index == Id::PRX1_TYPE as usize && value == 1.0 {
         return Err("only the MAVLink proximity sensor (2) is simulated".into());
-    }
-    if index == Id::FENCE_TYPE as usize && (value as u32) & 8 != 0 {
-        return Err("the min altitude fence (8, FENCE_ALT_MIN) is not simulated".into());
     }
     match index.checked_sub(DEFS.len()) {
         Some(i) => link_params::check(i, value),
@@ -236,6 +234,7 @@ impl Params {
         put(Id::FENCE_TYPE, 7.0);
         put(Id::FENCE_ACTION, 1.0);
         put(Id::FENCE_ALT_MAX, 100.0);
+        put(Id::FENCE_ALT_MIN, -10.0);
         put(Id::FENCE_RADIUS, 300.0);
         put(Id::FENCE_MARGIN, 2.0);
         // ArduCopter's: no proximity sensor; avoidance by fence and proximity, 2 m, slide, 3 m/s².
@@ -338,6 +337,8 @@ impl Params {
             enabled: self.get(Id::FENCE_ENABLE) != 0.0,
             alt_max: types & 1 != 0,
             circle: types & 2 != 0,
+            polygon: types & 4 != 0,
+            alt_min: types & 8 != 0,
             action: match self.get(Id::FENCE_ACTION) as u32 {
                 0 => FenceAction::ReportOnly,
                 2 => FenceAction::Land,
@@ -347,6 +348,7 @@ impl Params {
                 _ => FenceAction::Rtl,
             },
             alt_max_m: self.get(Id::FENCE_ALT_MAX),
+            alt_min_m: self.get(Id::FENCE_ALT_MIN),
             radius_m: self.get(Id::FENCE_RADIUS),
             margin_m: self.get(Id::FENCE_MARGIN),
         }
@@ -452,14 +454,18 @@ mod tests {
         p.set("SYSID_THISMAV", 300.0).unwrap();
         assert_eq!(p.system_id(), 255);
         let f = p.settings().fence;
-        assert!(!f.enabled && f.alt_max && f.circle && f.action == FenceAction::Rtl);
-        assert_eq!((f.alt_max_m, f.radius_m, f.margin_m), (100.0, 300.0, 2.0));
+        assert!(!f.enabled && f.alt_max && f.circle && f.polygon && !f.alt_min);
+        assert_eq!(f.action, FenceAction::Rtl);
+        assert_eq!((f.alt_max_m, f.alt_min_m, f.radius_m, f.margin_m), (100.0, -10.0, 300.0, 2.0));
+        assert_eq!(f, FenceConfig::default(), "ArduCopter's defaults");
         p.set("FENCE_TYPE", 2.0).unwrap();
         p.set("FENCE_ACTION", 2.0).unwrap();
         let f = p.fence();
-        assert!(f.circle && !f.alt_max && f.action == FenceAction::Land);
-        assert!(matches!(p.set("FENCE_TYPE", 15.0), Err(ParamError::Refused { .. })));
-        assert_eq!(p.get(Id::FENCE_TYPE), 2.0);
+        assert!(f.circle && !f.alt_max && !f.polygon && f.action == FenceAction::Land);
+        assert_eq!(p.set("FENCE_TYPE", 12.0).unwrap().1, 12.0, "polygon and min altitude");
+        p.set("FENCE_ALT_MIN", -500.0).unwrap();
+        let f = p.fence();
+        assert!(f.polygon && f.alt_min && !f.circle && f.alt_min_m == -100.0);
     }
 
     #[test]

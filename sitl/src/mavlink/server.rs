@@ -544,7 +544,7 @@ impl VehicleLoop {
     /// A reboot: the vehicle back on the floor at the spawn, disarmed, time from zero; logs go on
     /// with the next trial.
     fn reboot(&mut self) {
-        self.vehicle.reboot(self.missions.commands());
+        self.vehicle.reboot(self.missions.commands(), self.missions.fence_zones());
         self.logs.reboot();
         self.depth.reboot();
         self.faults.reboot();

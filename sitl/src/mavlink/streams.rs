@@ -15,11 +15,11 @@
 
 use mavlink::MessageData;
 use mavlink::dialects::ardupilotmega::{
-    ATTITUDE_DATA, BATTERY_STATUS_DATA, DISTANCE_SENSOR_DATA, EKF_STATUS_REPORT_DATA,
-    EXTENDED_SYS_STATE_DATA, FENCE_STATUS_DATA, GLOBAL_POSITION_INT_DATA, GPS_RAW_INT_DATA,
-    HEARTBEAT_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, MISSION_CURRENT_DATA,
-    MavDataStream, POSITION_TARGET_LOCAL_NED_DATA, RC_CHANNELS_DATA, SERVO_OUTPUT_RAW_DATA,
-    SYS_STATUS_DATA, SYSTEM_TIME_DATA, VFR_HUD_DATA,
+    ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, BATTERY_STATUS_DATA, DISTANCE_SENSOR_DATA,
+    EKF_STATUS_REPORT_DATA, EXTENDED_SYS_STATE_DATA, FENCE_STATUS_DATA, GLOBAL_POSITION_INT_DATA,
+    GPS_RAW_INT_DATA, HEARTBEAT_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA,
+    MISSION_CURRENT_DATA, MavDataStream, POSITION_TARGET_LOCAL_NED_DATA, RC_CHANNELS_DATA,
+    SERVO_OUTPUT_RAW_DATA, SYS_STATUS_DATA, SYSTEM_TIME_DATA, VFR_HUD_DATA,
 };
 
 /// Messages that can be streamed, each with its unrequested rate, Hz (0 = off until asked).
@@ -29,7 +29,9 @@ use mavlink::dialects::ardupilotmega::{
 /// SET_MESSAGE_INTERVAL) at 2 Hz while in GUIDED, since nothing is built outside it;
 /// FENCE_STATUS (SR_EXT_STAT) at SYS_STATUS's rate, built only while FENCE_ENABLE is 1 (as
 /// ArduPilot sends it only with the fence enabled), so a SITL with default parameters sends none.
-pub const DEFAULT_RATES: [(u32, f32); 18] = [
+/// ATTITUDE_QUATERNION, in no group on ArduCopter either, is off until SET_MESSAGE_INTERVAL asks
+/// (MAVSDK's `set_rate_attitude_quaternion`; its quaternion telemetry comes from nothing else).
+pub const DEFAULT_RATES: [(u32, f32); 19] = [
     (HEARTBEAT_DATA::ID, 1.0),
     (SYS_STATUS_DATA::ID, 2.0),
     (ATTITUDE_DATA::ID, 4.0),
@@ -48,6 +50,7 @@ pub const DEFAULT_RATES: [(u32, f32); 18] = [
     (EXTENDED_SYS_STATE_DATA::ID, 0.0),
     (HOME_POSITION_DATA::ID, 0.0),
     (FENCE_STATUS_DATA::ID, 2.0),
+    (ATTITUDE_QUATERNION_DATA::ID, 0.0),
 ];
 
 const EXTENDED_STATUS: &[u32] = &[
@@ -294,6 +297,7 @@ mod tests {
             assert_eq!(s.interval_us(id), us, "message {id}");
         }
         assert_eq!(s.interval_us(HOME_POSITION_DATA::ID), -1, "streamable, off");
+        assert_eq!(s.interval_us(ATTITUDE_QUATERNION_DATA::ID), -1, "streamable, off");
     }
 
     #[test]
@@ -323,6 +327,7 @@ mod tests {
         assert!(all.iter().all(|id| Streams::streamable(*id)));
         assert!(
             !all.contains(&POSITION_TARGET_LOCAL_NED_DATA::ID)
+                && !all.contains(&ATTITUDE_QUATERNION_DATA::ID)
                 && all.contains(&RC_CHANNELS_DATA::ID)
         );
         s.request_data_stream(MavDataStream::MAV_DATA_STREAM_RC_CHANNELS, 0, false, 0.0);

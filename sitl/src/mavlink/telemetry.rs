@@ -12,13 +12,13 @@ use std::f32::consts::TAU;
 
 use mavlink::MessageData;
 use mavlink::dialects::ardupilotmega::{
-    ATTITUDE_DATA, AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA, DISTANCE_SENSOR_DATA,
-    EKF_STATUS_REPORT_DATA, EXTENDED_SYS_STATE_DATA, FENCE_STATUS_DATA, GLOBAL_POSITION_INT_DATA,
-    GPS_GLOBAL_ORIGIN_DATA, GPS_RAW_INT_DATA, GpsFixType, HEARTBEAT_DATA, HOME_POSITION_DATA,
-    LOCAL_POSITION_NED_DATA, MISSION_CURRENT_DATA, MavAutopilot, MavDistanceSensor, MavMessage,
-    MavModeFlag, MavProtocolCapability, MavSensorOrientation, MavState, MavType, MavVtolState,
-    MissionState, POSITION_TARGET_LOCAL_NED_DATA, RC_CHANNELS_DATA, SERVO_OUTPUT_RAW_DATA,
-    SYS_STATUS_DATA, SYSTEM_TIME_DATA, VFR_HUD_DATA,
+    ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA,
+    DISTANCE_SENSOR_DATA, EKF_STATUS_REPORT_DATA, EXTENDED_SYS_STATE_DATA, FENCE_STATUS_DATA,
+    GLOBAL_POSITION_INT_DATA, GPS_GLOBAL_ORIGIN_DATA, GPS_RAW_INT_DATA, GpsFixType, HEARTBEAT_DATA,
+    HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, MISSION_CURRENT_DATA, MavAutopilot,
+    MavDistanceSensor, MavMessage, MavModeFlag, MavProtocolCapability, MavSensorOrientation,
+    MavState, MavType, MavVtolState, MissionState, POSITION_TARGET_LOCAL_NED_DATA,
+    RC_CHANNELS_DATA, SERVO_OUTPUT_RAW_DATA, SYS_STATUS_DATA, SYSTEM_TIME_DATA, VFR_HUD_DATA,
 };
 
 use depthnav_contract::frames::{enu_to_ned, enu_yaw_to_ned};
@@ -179,6 +179,7 @@ pub fn build(message_id: u32, s: &Snapshot) -> Option<MavMessage> {
             pitchspeed: s.rates_frd[1],
             yawspeed: s.rates_frd[2],
         }),
+        ATTITUDE_QUATERNION_DATA::ID => attitude_quaternion(s),
         LOCAL_POSITION_NED_DATA::ID => {
             let p = s.local_ned();
             let v = enu_to_ned(s.velocity);
@@ -298,6 +299,25 @@ pub fn mission_current(m: &MissionStatus) -> MavMessage {
         mission_id: 0,
         fence_id: 0,
         rally_points_id: 0,
+    })
+}
+
+/// ATTITUDE_QUATERNION as ArduPilot's `send_attitude_quaternion`: ATTITUDE's roll, pitch and yaw as
+/// the FRD body's rotation from NED (w, x, y, z), its body rates, and no display offset
+/// (`repr_offset_q` all 0).
+fn attitude_quaternion(s: &Snapshot) -> MavMessage {
+    let [roll, pitch, yaw] = s.attitude_ned;
+    let q = nalgebra::UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+    MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA {
+        time_boot_ms: s.time_boot_ms(),
+        q1: q.w,
+        q2: q.i,
+        q3: q.j,
+        q4: q.k,
+        rollspeed: s.rates_frd[0],
+        pitchspeed: s.rates_frd[1],
+        yawspeed: s.rates_frd[2],
+        repr_offset_q: [0.0; 4],
     })
 }
 
@@ -443,6 +463,37 @@ mod tests {
         assert_eq!(g.alt, 584_000 + 1500);
         assert_eq!(g.hdg, 5730);
         assert!(g.lat > GeoOrigin::default().origin_e7().0);
+    }
+
+    #[test]
+    fn attitude_quaternion_is_attitudes_rotation() {
+        let s =
+            Snapshot { attitude_ned: [0.1, -0.2, 2.5], rates_frd: [0.01, 0.02, 0.3], ..snapshot() };
+        let Some(MavMessage::ATTITUDE_QUATERNION(m)) = build(ATTITUDE_QUATERNION_DATA::ID, &s)
+        else {
+            panic!()
+        };
+        assert_eq!(m.time_boot_ms, 12_500);
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            m.q1, m.q2, m.q3, m.q4,
+        ));
+        let (roll, pitch, yaw) = q.euler_angles();
+        assert!(
+            (roll - 0.1).abs() < 1e-5 && (pitch + 0.2).abs() < 1e-5 && (yaw - 2.5).abs() < 1e-5,
+            "{:?}",
+            (roll, pitch, yaw)
+        );
+        // Level, facing east (NED yaw 90°): a quarter turn about down.
+        let east = Snapshot { attitude_ned: [0.0, 0.0, std::f32::consts::FRAC_PI_2], ..s };
+        let Some(MavMessage::ATTITUDE_QUATERNION(m)) = build(ATTITUDE_QUATERNION_DATA::ID, &east)
+        else {
+            panic!()
+        };
+        let half = std::f32::consts::FRAC_1_SQRT_2;
+        assert!((m.q1 - half).abs() < 1e-6 && m.q2.abs() < 1e-6 && m.q3.abs() < 1e-6);
+        assert!((m.q4 - half).abs() < 1e-6);
+        assert_eq!((m.rollspeed, m.pitchspeed, m.yawspeed), (0.01, 0.02, 0.3));
+        assert_eq!(m.repr_offset_q, [0.0; 4]);
     }
 
     #[test]

@@ -5,7 +5,7 @@
 use std::sync::Arc;
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use super::autopilot::{Autopilot, MissionCommand, Settings, VehicleView};
+use super::autopilot::{Autopilot, FenceZones, MissionCommand, Settings, VehicleView};
 use super::geo::GeoOrigin;
 use super::options::RunConfig;
 use super::params::Params;
@@ -180,13 +180,14 @@ impl Vehicle {
     }
 
     /// A reboot: back on the floor at the spawn, disarmed, time from zero (the Unix clock goes
-    /// on), the next seed.
-    pub fn reboot(&mut self, mission: &[MissionCommand]) {
+    /// on), the next seed; the stored `mission` and `fence` come back, as from ArduPilot's storage.
+    pub fn reboot(&mut self, mission: &[MissionCommand], fence: &FenceZones) {
         self.boot_unix_us = self.unix_us();
         self.seed = self.seed.wrapping_add(1);
         self.sim.reset_on_ground(self.spawn.0, self.spawn.1, self.seed);
         self.autopilot.reboot(position(&self.sim));
         self.autopilot.mission_changed(mission);
+        self.autopilot.fence_changed(fence);
         self.next_lidar_s = 0.0;
     }
 }

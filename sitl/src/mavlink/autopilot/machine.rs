@@ -2,8 +2,10 @@
 //! auto-disarm, crashes, and one step of whichever mode flies.
 
 use super::avoid::{self, ProximityScan};
-use super::fence::{Fence, FenceStatus};
-use super::fence::{FenceAction, FenceConfig, GIVE_UP_DISTANCE_M};
+use super::fence::{
+    Fence, FenceAction, FenceConfig, FencePosition, FenceStatus, GIVE_UP_DISTANCE_M,
+};
+use super::fence_zones::FenceZones;
 use super::guided::{Guided, GuidedTarget};
 use super::mission::{Auto, Executor, MissionCommand, NavItem, first_nav_item};
 use super::rtl::Rtl;
@@ -59,7 +61,8 @@ impl Autopilot {
     }
 
     /// Back to the state of [`Autopilot::new`] (a reboot), keeping the mode as ArduPilot keeps it
-    /// only through INITIAL_MODE: STABILIZE.
+    /// only through INITIAL_MODE: STABILIZE. The fence's zones are the front end's to give again
+    /// ([`Autopilot::fence_changed`]), as the mission is.
     pub fn reboot(&mut self, home: [f32; 3]) {
         *self = Self::new(home);
     }
@@ -280,6 +283,16 @@ impl Autopilot {
         self.mission.changed(mission, self.mode == Mode::Auto);
     }
 
+    /// The uploaded fence's zones changed (an empty set: cleared); the next check uses them.
+    pub fn fence_changed(&mut self, zones: &FenceZones) {
+        self.fence.set_zones(zones.clone());
+    }
+
+    /// The fence's zones checked now.
+    pub fn fence_zones(&self) -> &FenceZones {
+        self.fence.zones()
+    }
+
     /// NAV_TAKEOFF in GUIDED: armed, on the floor, `alt_m` above home.
     pub fn takeoff(&mut self, alt_m: f32, view: &VehicleView) -> Result<(), String> {
         let reason = if self.mode != Mode::Guided {
@@ -435,16 +448,25 @@ impl Autopilot {
     }
 
     /// ArduCopter's `fence_check`: checks the fence (armed or not, so the pre-arm check sees a
-    /// breach); armed, a new breach is reported in the air and acted on: on the floor it
-    /// disarms, more than [`GIVE_UP_DISTANCE_M`] outside it lands, otherwise FENCE_ACTION. Back
-    /// inside, "Fence breach cleared".
+    /// breach; the minimum altitude is off while landing, landed or disarmed); armed, a new breach
+    /// is reported in the air and acted on: on the floor it disarms, more than
+    /// [`GIVE_UP_DISTANCE_M`] outside it lands, otherwise FENCE_ACTION. Back inside, "Fence breach
+    /// cleared".
     fn fence_check(&mut self, view: &VehicleView, settings: &Settings, mission: &[MissionCommand]) {
         let home = self.core.home;
-        let (dx, dy) = (view.position[0] - home[0], view.position[1] - home[1]);
-        let altitude = view.position[2] - home[2];
+        let at = FencePosition {
+            offset_m: [view.position[0] - home[0], view.position[1] - home[1]],
+            altitude_m: view.position[2] - home[2],
+            landing_or_landed: !self.armed
+                || self.core.landed
+                || self.landed_state() == LandedState::Landing,
+        };
         let was = self.fence.breached().any();
-        let fresh =
-            self.fence.check(&settings.fence, (dx * dx + dy * dy).sqrt(), altitude, view.time_s);
+        let checked = self.fence.check(&settings.fence, at, view.time_s);
+        if let Some(change) = checked.floor {
+            self.core.text(Severity::Notice, change.text());
+        }
+        let fresh = checked.fresh;
         if !self.armed {
             return;
         }

@@ -13,8 +13,10 @@
 //! - [`guided`]: GUIDED's targets, takeoff climb and velocity timeout.
 //! - [`mission`]: the mission executor (AUTO) and the items it flies.
 //! - [`rtl`]: return to launch (climb, return, land).
-//! - [`fence`]: the geofence (a cylinder around home: FENCE_ALT_MAX, FENCE_RADIUS), its breaches
-//!   and pre-arm checks; the machine takes FENCE_ACTION on a new breach.
+//! - [`fence`]: the geofence (the cylinder around home, FENCE_ALT_MAX and FENCE_RADIUS; the
+//!   uploaded zones; FENCE_ALT_MIN), its breaches and pre-arm checks; the machine takes
+//!   FENCE_ACTION on a new breach. [`fence_zones`]: the uploaded inclusion and exclusion polygons
+//!   and circles, and the geometry that checks them.
 //! - [`avoid`]: simple avoidance (AC_Avoid) in GUIDED velocity control, from a proximity
 //!   sensor's OBSTACLE_DISTANCE (PRX1_TYPE 2, AVOID_*).
 //! - [`types`]: what goes in and out ([`VehicleView`], [`Settings`], [`Event`], [`Mode`], …);
@@ -22,6 +24,7 @@
 
 pub mod avoid;
 pub mod fence;
+pub mod fence_zones;
 pub mod guided;
 pub mod machine;
 pub mod mission;
@@ -34,6 +37,7 @@ mod tests;
 
 pub use avoid::{AvoidBehaviour, AvoidConfig, Obstacle, ProximityScan};
 pub use fence::{Breaches, Fence, FenceAction, FenceConfig, FenceStatus};
+pub use fence_zones::{Circle, FenceZones};
 pub use guided::{GuidedTarget, YawTarget};
 pub use machine::Autopilot;
 pub use mission::{Location, MissionCommand, NavItem};

@@ -353,6 +353,17 @@ fn run_with(ap: &mut Autopilot, pm: &mut PointMass, seconds: f64, settings: &Set
     }
 }
 
+/// Flies GUIDED east at 1 m/s from over home under `settings`, whose fence is 2 m out: still in
+/// GUIDED at 1.5 m, in `then` (the action) once past it.
+fn fly_east_out_of_2m(ap: &mut Autopilot, pm: &mut PointMass, settings: &Settings, then: Mode) {
+    let east = GuidedTarget::Velocity { velocity: [1.0, 0.0, 0.0], yaw: YawTarget::Hold };
+    assert!(ap.guided_target(Ok(east), &pm.view));
+    run_with(ap, pm, 1.5, settings);
+    assert_eq!(ap.mode(), Mode::Guided, "1.5 m east: inside the fence");
+    run_with(ap, pm, 1.0, settings);
+    assert_eq!(ap.mode(), then);
+}
+
 fn fenced(action: FenceAction) -> Settings {
     let fence = FenceConfig {
         enabled: true,
@@ -368,12 +379,7 @@ fn fenced(action: FenceAction) -> Settings {
 fn a_circle_breach_in_guided_switches_to_rtl_which_clears_it() {
     let (mut ap, mut pm) = airborne();
     let settings = fenced(FenceAction::Rtl);
-    let east = GuidedTarget::Velocity { velocity: [1.0, 0.0, 0.0], yaw: YawTarget::Hold };
-    assert!(ap.guided_target(Ok(east), &pm.view));
-    run_with(&mut ap, &mut pm, 1.5, &settings);
-    assert_eq!(ap.mode(), Mode::Guided, "inside 2 m");
-    run_with(&mut ap, &mut pm, 1.0, &settings);
-    assert_eq!(ap.mode(), Mode::Rtl);
+    fly_east_out_of_2m(&mut ap, &mut pm, &settings, Mode::Rtl);
     assert!(ap.fence_status(&settings.fence).breach_time_s > 0.0);
     run_with(&mut ap, &mut pm, 12.0, &settings);
     let said = texts(&mut ap);
@@ -395,11 +401,7 @@ fn fence_actions_report_land_or_brake() {
         (FenceAction::SmartRtlOrRtl, Mode::Rtl),
     ] {
         let (mut ap, mut pm) = airborne();
-        let settings = fenced(action);
-        let east = GuidedTarget::Velocity { velocity: [1.0, 0.0, 0.0], yaw: YawTarget::Hold };
-        ap.guided_target(Ok(east), &pm.view);
-        run_with(&mut ap, &mut pm, 2.5, &settings);
-        assert_eq!(ap.mode(), mode, "{action:?}");
+        fly_east_out_of_2m(&mut ap, &mut pm, &fenced(action), mode);
         assert!(texts(&mut ap).iter().any(|t| t == "Circle fence breached"), "{action:?}");
     }
 }
@@ -428,4 +430,63 @@ fn the_fence_refuses_arming_and_disarms_on_the_floor() {
     assert!(!ap.armed());
     assert!(!texts(&mut ap).iter().any(|t| t.contains("breached")), "not reported on the floor");
     assert!(ap.arm(&pm.view, false, &tiny).unwrap_err().contains("Vehicle breaching Circle fence"));
+}
+
+/// The fence `FENCE_TYPE` `types` only (1 max altitude, 2 circle, 4 polygon, 8 min altitude).
+fn fenced_by(types: u8, action: FenceAction) -> Settings {
+    let fence = FenceConfig {
+        alt_max: types & 1 != 0,
+        circle: types & 2 != 0,
+        polygon: types & 4 != 0,
+        alt_min: types & 8 != 0,
+        ..fenced(action).fence
+    };
+    Settings { fence, ..Settings::default() }
+}
+
+#[test]
+fn a_polygon_breach_in_guided_brakes_and_then_refuses_arming() {
+    let (mut ap, mut pm) = airborne();
+    let square = vec![[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]];
+    ap.fence_changed(&FenceZones { inclusion_polygons: vec![square], ..FenceZones::default() });
+    let settings = fenced_by(4, FenceAction::Brake);
+    fly_east_out_of_2m(&mut ap, &mut pm, &settings, Mode::Brake);
+    assert!(texts(&mut ap).iter().any(|t| t == "Polygon fence breached"));
+    let status = ap.fence_status(&settings.fence);
+    assert!(status.present && status.breached.polygon && status.count == 1, "{status:?}");
+    // Landed outside the square, the vehicle cannot arm again.
+    ap.set_mode(Mode::Land, &pm.view, &[]).unwrap();
+    run_with(&mut ap, &mut pm, 5.0, &settings);
+    assert!(!ap.armed());
+    ap.set_mode(Mode::Guided, &pm.view, &[]).unwrap();
+    let refused = ap.arm(&pm.view, false, &settings).unwrap_err();
+    assert_eq!(refused, "PreArm: Vehicle breaching Polygon fence");
+}
+
+#[test]
+fn the_min_altitude_fence_enables_on_the_climb_breaches_on_a_descent_and_rtl_lands() {
+    let mut ap = Autopilot::new(HOME);
+    let mut pm = PointMass::new();
+    let mut settings = fenced_by(8, FenceAction::Rtl);
+    (settings.fence.alt_min_m, settings.fence.margin_m) = (1.0, 0.3);
+    ap.set_mode(Mode::Guided, &pm.view, &[]).unwrap();
+    ap.arm(&pm.view, false, &settings).unwrap();
+    ap.takeoff(1.5, &pm.view).unwrap();
+    run_with(&mut ap, &mut pm, 3.0, &settings);
+    assert_eq!(texts(&mut ap).last().unwrap(), "Min Alt fence enabled (auto enable)");
+    let down = GuidedTarget::Velocity { velocity: [0.0, 0.0, -0.5], yaw: YawTarget::Hold };
+    assert!(ap.guided_target(Ok(down), &pm.view));
+    run_with(&mut ap, &mut pm, 0.5, &settings);
+    assert_eq!(ap.mode(), Mode::Guided, "0.25 m down: still above 1 m");
+    run_with(&mut ap, &mut pm, 1.0, &settings);
+    assert_eq!(ap.mode(), Mode::Rtl);
+    assert_eq!(ap.fence_status(&settings.fence).count, 1);
+    run_with(&mut ap, &mut pm, 15.0, &settings);
+    assert!(!ap.armed(), "RTL climbed back over the floor, came home and landed");
+    let said = texts(&mut ap);
+    let at = |t: &str| said.iter().position(|s| s == t).unwrap_or_else(|| panic!("{t}: {said:?}"));
+    let breached = at("Min Alt fence breached");
+    let cleared = at("Fence breach cleared");
+    let disabled = at("Min Alt fence auto-disabled");
+    assert!(breached < cleared && cleared < disabled, "{said:?}");
 }

@@ -1,25 +1,34 @@
-//! The MISSION_* messages, into the mission store ([`Missions`](crate::mavlink::mission::Missions),
-//! which runs the upload and download protocol); the autopilot is told when the stored mission
-//! changes, and MISSION_SET_CURRENT moves AUTO to another item.
+//! The MISSION_* messages, into the mission and fence stores
+//! ([`Missions`](crate::mavlink::mission::Missions), which runs the upload and download protocol);
+//! the autopilot is told when the stored mission or fence changes, and MISSION_SET_CURRENT moves
+//! AUTO to another item.
 
 use mavlink::dialects::ardupilotmega::{MISSION_COUNT_DATA, MavMissionType};
 
 use super::Context;
+use crate::mavlink::mission::Stored;
 use crate::mavlink::outbox::Origin;
 use crate::mavlink::raw::MissionItem;
 
-/// MISSION_COUNT: starts an upload (a count of 0 clears the mission).
-pub fn count(cx: &mut Context, from: Origin, m: &MISSION_COUNT_DATA) {
-    if cx.missions.on_count(cx.out, from, m, cx.wall_s) {
-        cx.autopilot.mission_changed(cx.missions.commands());
+/// Gives the autopilot what an upload or a clear changed.
+fn stored(cx: &mut Context, changed: Option<Stored>) {
+    match changed {
+        Some(Stored::Mission) => cx.autopilot.mission_changed(cx.missions.commands()),
+        Some(Stored::Fence) => cx.autopilot.fence_changed(cx.missions.fence_zones()),
+        None => {}
     }
+}
+
+/// MISSION_COUNT: starts an upload (a count of 0 clears the mission or fence).
+pub fn count(cx: &mut Context, from: Origin, m: &MISSION_COUNT_DATA) {
+    let changed = cx.missions.on_count(cx.out, from, m, cx.wall_s);
+    stored(cx, changed);
 }
 
 /// MISSION_ITEM_INT or MISSION_ITEM of an upload.
 pub fn item(cx: &mut Context, from: Origin, item: &MissionItem) {
-    if cx.missions.on_item(cx.out, from, item, cx.wall_s) {
-        cx.autopilot.mission_changed(cx.missions.commands());
-    }
+    let changed = cx.missions.on_item(cx.out, from, item, cx.wall_s);
+    stored(cx, changed);
 }
 
 /// MISSION_REQUEST_LIST: the count.
@@ -40,11 +49,10 @@ pub fn request(
     cx.missions.on_request(cx.out, from, seq, mission_type, float, current);
 }
 
-/// MISSION_CLEAR_ALL: only home stays.
+/// MISSION_CLEAR_ALL: only home stays in the mission; the fence goes.
 pub fn clear_all(cx: &mut Context, from: Origin, mission_type: MavMissionType) {
-    if cx.missions.on_clear(cx.out, from, mission_type) {
-        cx.autopilot.mission_changed(cx.missions.commands());
-    }
+    let changed = cx.missions.on_clear(cx.out, from, mission_type);
+    stored(cx, changed);
 }
 
 /// MISSION_SET_CURRENT: AUTO flies item `seq` next (a bad one is ignored).
@@ -143,13 +151,37 @@ mod tests {
     }
 
     #[test]
-    fn fence_and_rally_are_unsupported() {
+    fn rally_is_unsupported() {
         let mut h = Harness::new();
-        let fence = MISSION_COUNT_DATA {
-            mission_type: MavMissionType::MAV_MISSION_TYPE_FENCE,
+        let rally = MISSION_COUNT_DATA {
+            mission_type: MavMissionType::MAV_MISSION_TYPE_RALLY,
             ..mission_count(2)
         };
-        count(&mut h.cx(), GCS, &fence);
+        count(&mut h.cx(), GCS, &rally);
         assert_eq!(protocol(&mut h).1, [MavMissionResult::MAV_MISSION_UNSUPPORTED]);
+    }
+
+    #[test]
+    fn an_uploaded_fence_reaches_the_autopilot_and_a_clear_removes_it() {
+        use mavlink::dialects::ardupilotmega::MavCmd;
+        let mut h = Harness::new();
+        let fence = MavMissionType::MAV_MISSION_TYPE_FENCE;
+        count(&mut h.cx(), GCS, &MISSION_COUNT_DATA { mission_type: fence, ..mission_count(1) });
+        let (x, y) = GeoOrigin::default().to_global([1.0, 0.0]);
+        let circle = MissionItem {
+            command: MavCmd::MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION as u16,
+            params: [0.5, 0.0, 0.0, 0.0],
+            x,
+            y,
+            mission_type: fence as u8,
+            ..wire_item(0, 0)
+        };
+        item(&mut h.cx(), GCS, &circle);
+        assert_eq!(protocol(&mut h), (vec![0], vec![MavMissionResult::MAV_MISSION_ACCEPTED]));
+        let zones = h.autopilot.fence_zones();
+        assert_eq!(zones.exclusion_circles.len(), 1);
+        assert!((zones.exclusion_circles[0].centre_m[0] - 1.0).abs() < 0.01);
+        clear_all(&mut h.cx(), GCS, fence);
+        assert_eq!(h.autopilot.fence_zones().count(), 0);
     }
 }

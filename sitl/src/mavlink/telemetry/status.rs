@@ -74,19 +74,22 @@ pub(super) fn sys_status(s: &Snapshot) -> MavMessage {
     })
 }
 
-/// FENCE_STATUS as ArduCopter sends it: only while FENCE_ENABLE is 1; a circle breach is
-/// BOUNDARY (over MAXALT when both are breached), the time that of the first breach since the
-/// fence was last clear. No avoidance limits anything: mitigation unknown, as ArduPilot without
-/// AC_Avoid.
+/// FENCE_STATUS as ArduCopter sends it: only while FENCE_ENABLE is 1; the breach type the last of
+/// MINALT, MAXALT, BOUNDARY (the circle or the polygon fence) that is breached, the time that of
+/// the first breach since the fence was last clear. No avoidance limits anything: mitigation
+/// unknown, as ArduPilot without AC_Avoid.
 pub(super) fn fence_status(s: &Snapshot) -> Option<MavMessage> {
     let f = &s.fence;
     if !f.on {
         return None;
     }
-    let breach_type = if f.breached.circle {
+    let b = f.breached;
+    let breach_type = if b.circle || b.polygon {
         FenceBreach::FENCE_BREACH_BOUNDARY
-    } else if f.breached.alt_max {
+    } else if b.alt_max {
         FenceBreach::FENCE_BREACH_MAXALT
+    } else if b.alt_min {
+        FenceBreach::FENCE_BREACH_MINALT
     } else {
         FenceBreach::FENCE_BREACH_NONE
     };
@@ -230,7 +233,7 @@ mod tests {
         let on = FenceStatus { present: true, enabled: true, on: true, ..FenceStatus::default() };
         assert_eq!(bits(&Snapshot { fence: on, ..snapshot() }), (true, true, true));
         let breached = FenceStatus {
-            breached: Breaches { alt_max: true, circle: true },
+            breached: Breaches { alt_max: true, circle: true, ..Breaches::NONE },
             count: 3,
             breach_time_s: 2.5,
             ..on
@@ -240,5 +243,18 @@ mod tests {
         let Some(MavMessage::FENCE_STATUS(f)) = fence_status(&s) else { panic!() };
         assert_eq!((f.breach_status, f.breach_count, f.breach_time), (1, 3, 2500));
         assert_eq!(f.breach_type, FenceBreach::FENCE_BREACH_BOUNDARY);
+        // ArduPilot's order: BOUNDARY (circle or polygon) over MAXALT over MINALT.
+        let type_of = |breached: Breaches| {
+            let s = Snapshot { fence: FenceStatus { breached, ..on }, ..snapshot() };
+            let Some(MavMessage::FENCE_STATUS(f)) = fence_status(&s) else { panic!() };
+            f.breach_type
+        };
+        let polygon = Breaches { polygon: true, alt_min: true, ..Breaches::NONE };
+        assert_eq!(type_of(polygon), FenceBreach::FENCE_BREACH_BOUNDARY);
+        let both_altitudes = Breaches { alt_max: true, alt_min: true, ..Breaches::NONE };
+        assert_eq!(type_of(both_altitudes), FenceBreach::FENCE_BREACH_MAXALT);
+        let floor = Breaches { alt_min: true, ..Breaches::NONE };
+        assert_eq!(type_of(floor), FenceBreach::FENCE_BREACH_MINALT);
+        assert_eq!(type_of(Breaches::NONE), FenceBreach::FENCE_BREACH_NONE);
     }
 }
