@@ -12,14 +12,16 @@ use std::sync::Arc;
 
 use crate::oracle::{ClearanceField, Oracle};
 use crate::task::{TaskConfig, reward};
-use depthnav_contract::{ACTIONS, FrameStack, NUM_ACTIONS, ObservationSpec, POLICY_PERIOD_S};
+use depthnav_contract::{
+    ACTIONS, Action, FrameStack, NUM_ACTIONS, ObservationSpec, POLICY_PERIOD_S,
+};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sitl::map::families::{Family, family_room};
 use sitl::map::generate::{RoomConfig, random_room};
 use sitl::sensors::InvalidPixels;
-use sitl::sim::{SimConfig, Simulator};
-use sitl::vehicle::Setpoint;
+use sitl::sim::{Collision, SimConfig, Simulator};
+use sitl::vehicle::{HorizontalSetpoint, Setpoint};
 use sitl::world::World;
 
 /// What one step returned.
@@ -274,6 +276,42 @@ impl NavEnv {
         self.stack.write_observation(obs);
     }
 
+    /// Sends the action to the vehicle: a body-frame velocity, or with `guided_world_velocity` the
+    /// world-frame velocity along the current heading that GUIDED makes of it on arrival.
+    fn command(&mut self, a: &Action) {
+        let mut setpoint = Setpoint::body(a.forward_mps, a.yaw_rate_rps, self.altitude_m);
+        if self.task.guided_world_velocity {
+            let heading = self.sim.heading();
+            setpoint.horizontal = HorizontalSetpoint::World {
+                east_mps: a.forward_mps * heading.cos(),
+                north_mps: a.forward_mps * heading.sin(),
+            };
+        }
+        self.sim.set_setpoint(setpoint);
+    }
+
+    /// Flies `duration_s` on the action, sent again every `guided_resend_hz`-th of a second when
+    /// GUIDED holds it in the world frame (in whole physics steps).
+    fn fly(&mut self, duration_s: f32, a: &Action) -> Option<Collision> {
+        let hz = self.sim.config().physics_hz as f32;
+        let resend = self.task.guided_world_velocity && self.task.guided_resend_hz > 0.0;
+        if !resend {
+            return self.sim.step(duration_s);
+        }
+        let mut left = (duration_s * hz).round() as u32;
+        let piece = (hz / self.task.guided_resend_hz).round().max(1.0) as u32;
+        let mut collision = None;
+        while left > 0 {
+            let steps = piece.min(left);
+            collision = collision.or(self.sim.step(steps as f32 / hz));
+            left -= steps;
+            if left > 0 {
+                self.command(a);
+            }
+        }
+        collision
+    }
+
     /// This step's control delay and frame age, s ([`TaskConfig::timing`]; 0, 0 when off), in
     /// whole physics steps so that the three parts of a step add up to exactly one policy step.
     fn draw_timing(&mut self) -> (f32, f32) {
@@ -370,15 +408,14 @@ impl Env for NavEnv {
     fn step(&mut self, action: usize, obs: &mut [f32]) -> StepOutcome {
         assert!(action < NUM_ACTIONS, "action index {action} out of range");
         let a = ACTIONS[action];
-        let setpoint = Setpoint::body(a.forward_mps, a.yaw_rate_rps, self.altitude_m);
         // The previous setpoint acts for the delay; the next frame is taken `age` before the next
         // decision (both 0 with nominal timing: the setpoint acts at once, the frame ends the step).
         let (delay, age) = self.draw_timing();
         let mut collision = self.sim.step(delay);
-        self.sim.set_setpoint(setpoint);
-        collision = collision.or(self.sim.step(POLICY_PERIOD_S - delay - age));
+        self.command(&a);
+        collision = collision.or(self.fly(POLICY_PERIOD_S - delay - age, &a));
         self.push_frame();
-        collision = collision.or(self.sim.step(age));
+        collision = collision.or(self.fly(age, &a));
         let p = self.sim.state().position;
         let xy = [p.x, p.y];
         self.stats.distance_m += (xy[0] - self.last_xy[0]).hypot(xy[1] - self.last_xy[1]);
@@ -499,6 +536,37 @@ mod tests {
         assert_ne!(xy, nominal_xy, "late setpoints change the path");
         // Both at once: the three parts of each step still add up to 0.2 s (checked in `fly`).
         fly(Timing { frame_age_max_s: 0.067, control_delay_max_s: 0.03 });
+    }
+
+    #[test]
+    fn guided_velocity_holds_the_world_frame_and_lags_the_heading_in_a_turn() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/train.toml");
+        let world = Arc::new(load_world(Path::new(path)).expect("train map"));
+        let spec = ObservationSpec::DEFAULT;
+        // Course minus heading after 1 s of 0.8 m/s turning left at 0.5 rad/s (action 0), rad.
+        let lag = |guided: bool, resend_hz: f32| {
+            let task = TaskConfig {
+                guided_world_velocity: guided,
+                guided_resend_hz: resend_hz,
+                ..TaskConfig::default()
+            };
+            let mut env = NavEnv::new(world.clone(), task, spec, 1).expect("env");
+            let mut obs = vec![0.0; spec.observation_len()];
+            env.reset_at([0.0, 0.0], 0.3, 9, &mut obs);
+            for _ in 0..5 {
+                assert!(!env.step(0, &mut obs).terminated, "the turn is in free space");
+            }
+            let v = env.sim.state().velocity;
+            let course = v.y.atan2(v.x);
+            let d = course - env.sim.heading();
+            d.sin().atan2(d.cos())
+        };
+        let (body, once, resent) = (lag(false, 0.0), lag(true, 0.0), lag(true, 15.0));
+        // The body-frame setpoint turns with the vehicle (with the controller's centripetal
+        // feed-forward): the course keeps to the heading. GUIDED's world-frame one does not.
+        assert!(body.abs() < 0.05, "body frame: course {body} rad off the heading");
+        assert!(once < -0.1, "world frame once a step: the course lags the left turn ({once} rad)");
+        assert!(resent < -0.05 && resent > once, "resent at 15 Hz: less lag ({resent} vs {once})");
     }
 
     #[test]

@@ -94,6 +94,12 @@ enum Command {
         /// the training's `frame_age_max_s`, `control_delay_max_s`); default the nominal timing.
         #[arg(long, value_delimiter = ',')]
         timing: Option<Vec<f32>>,
+        /// Hold each step's velocity in the world frame, along the heading the setpoint arrives
+        /// at, as ArduCopter's GUIDED holds a body-frame setpoint (default: the velocity turns
+        /// with the heading, the paper's simulator); with a rate, the setpoint arrives again that
+        /// many times a second (the companion's resends: 15).
+        #[arg(long, value_name = "RESEND_HZ", num_args = 0..=1, default_missing_value = "0")]
+        guided_velocity: Option<f32>,
         /// Fly only shard I of N (0-based): the trials whose number, map-major (map k, trial t →
         /// k × trials + t), is I modulo N, exactly as the whole evaluation flies them. Join the
         /// shards' directories with `train eval-merge`.
@@ -203,6 +209,7 @@ fn main() -> ExitCode {
             out,
             invalid,
             timing,
+            guided_velocity,
             shard,
         } => {
             let invalid = invalid.as_deref().map_or(Ok(InvalidPixels::default()), invalid_pixels);
@@ -216,7 +223,7 @@ fn main() -> ExitCode {
                     seed,
                     max_steps,
                     &out,
-                    eval::Conditions { invalid, timing },
+                    eval::Conditions { invalid, timing, guided: guided_velocity },
                     shard,
                 ),
                 (Err(e), _) | (_, Err(e)) => Err(e.into()),

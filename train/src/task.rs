@@ -138,6 +138,18 @@ pub struct TaskConfig {
     #[command(flatten)]
     #[serde(flatten)]
     pub timing: Timing,
+    /// Each step's forward speed becomes a world-frame velocity once, along the heading the
+    /// vehicle has when the setpoint starts to act, and stays so for the step while the vehicle
+    /// yaws: what ArduCopter's GUIDED does with a body-frame SET_POSITION_TARGET_LOCAL_NED (it
+    /// rotates the velocity at receipt), so the vehicle flies chords where the paper's simulator
+    /// (false) turns the velocity with the heading and flies arcs.
+    #[arg(long, default_value_t = TaskConfig::default().guided_world_velocity)]
+    pub guided_world_velocity: bool,
+    /// With `guided_world_velocity`: the held action arrives again this many times a second, each
+    /// time turned into the world frame along the heading then (the companion's
+    /// `resend_setpoints` sends it with each frame of the 15 Hz camera); 0 = once a step.
+    #[arg(long, default_value_t = TaskConfig::default().guided_resend_hz)]
+    pub guided_resend_hz: f32,
 }
 
 impl Default for TaskConfig {
@@ -160,6 +172,8 @@ impl Default for TaskConfig {
             invalid_blank_prob: clean.blank_prob,
             invalid_episode_prob: 1.0,
             timing: Timing::default(),
+            guided_world_velocity: false,
+            guided_resend_hz: 0.0,
         }
     }
 }
@@ -183,6 +197,9 @@ impl TaskConfig {
         }
         if !(self.turn_zone_fov_deg > 0.0 && self.turn_zone_fov_deg <= 360.0) {
             return Err("turn_zone_fov_deg must lie in (0, 360]".into());
+        }
+        if !(self.guided_resend_hz >= 0.0 && self.guided_resend_hz <= 100.0) {
+            return Err("guided_resend_hz must lie in [0, 100]".into());
         }
         // Summed in u64: the room generator draws below their u32 sum, which must not overflow.
         let total: u64 = self.room_kind_weights.0.iter().map(|&w| u64::from(w)).sum();

@@ -26,7 +26,7 @@ pub fn run(
     conditions: Conditions,
     shard: Option<Shard>,
 ) -> Result<(), AnyError> {
-    let Conditions { invalid, timing } = conditions;
+    let Conditions { invalid, timing, guided } = conditions;
     let (mut policy, label) = match (builtin, model) {
         (Some("oracle"), _) => {
             (EvalPolicy::Oracle(crate::oracle::Oracle::default()), "oracle".to_string())
@@ -87,6 +87,10 @@ pub fn run(
             format!("{},{}", timing.frame_age_max_s, timing.control_delay_max_s)
         } else {
             "off".into()
+        },
+        guided_velocity: match guided {
+            None => "off".into(),
+            Some(hz) => format!("{hz}"),
         },
         wall_s: started.elapsed().as_secs_f64(),
         wall_s_note: None,

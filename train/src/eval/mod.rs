@@ -170,6 +170,10 @@ pub struct Conditions {
     pub invalid: InvalidPixels,
     /// Frame age and control delay drawn per step.
     pub timing: Timing,
+    /// Each step's velocity held in the world frame, as ArduCopter's GUIDED holds a body-frame
+    /// setpoint, sent again this many times a second (0: once a step); `None`: the paper's
+    /// simulator ([`TaskConfig::guided_world_velocity`], [`TaskConfig::guided_resend_hz`]).
+    pub guided: Option<f32>,
 }
 
 /// Flies the trials that start at `starts` (some of [`trial_starts`]: a shard's share) as
@@ -184,8 +188,14 @@ pub fn fly_trials(
     let world = load_world(map_path).map_err(EvalError::Map)?;
     let world = Arc::new(world);
     let spec: ObservationSpec = *policy.spec();
-    let task = TaskConfig { max_steps, timing: conditions.timing, ..TaskConfig::default() }
-        .with_invalid(conditions.invalid);
+    let task = TaskConfig {
+        max_steps,
+        timing: conditions.timing,
+        guided_world_velocity: conditions.guided.is_some(),
+        guided_resend_hz: conditions.guided.unwrap_or(0.0),
+        ..TaskConfig::default()
+    }
+    .with_invalid(conditions.invalid);
     // The environment's seed only places the idle vehicle: every trial reseeds the simulator.
     let mut env = NavEnv::new(world.clone(), task, spec, 0)?;
     env.record_trajectories(true);

@@ -70,6 +70,10 @@ pub struct Report {
     /// before the option: `off`).
     #[serde(default = "off")]
     pub timing: String,
+    /// `--guided-velocity`: each step's velocity held in the world frame as GUIDED holds it, and
+    /// its resend rate (Hz; 0 once a step); or `off` (files written before the option: `off`).
+    #[serde(default = "off")]
+    pub guided_velocity: String,
     /// Seconds the evaluation took (a merge: the shards' sum).
     pub wall_s: f64,
     /// What `wall_s` is, where it is not one run's time.
@@ -169,7 +173,7 @@ pub fn merge(shards: Vec<(PathBuf, Report)>) -> Result<Report, String> {
 }
 
 /// What the shards of one evaluation must agree on, as text.
-fn agreed(r: &Report) -> [(&'static str, String); 7] {
+fn agreed(r: &Report) -> [(&'static str, String); 8] {
     let maps: Vec<_> = r.maps.iter().map(|m| m.file.display().to_string()).collect();
     [
         ("the model", r.model.clone()),
@@ -178,6 +182,7 @@ fn agreed(r: &Report) -> [(&'static str, String); 7] {
         ("max_steps", r.max_steps.to_string()),
         ("invalid_pixels", r.invalid_pixels.clone()),
         ("timing", r.timing.clone()),
+        ("guided_velocity", r.guided_velocity.clone()),
         ("the maps", maps.join(",")),
     ]
 }
