@@ -10,6 +10,9 @@
 #   scripts/suite.sh --policy reactive models/d3qn.onnx
 #   TRIALS=20 SEED=13 scripts/suite.sh runs/NAME/model.onnx
 #   INVALID=0.1,0.2,0.2,0.02 scripts/suite.sh ...   # with invalid pixels (train eval --invalid)
+#   GUIDED=1 scripts/suite.sh ...   # velocity held as GUIDED holds it (train eval --guided-velocity)
+#   GUIDED=accel scripts/suite.sh ...   # and the turn's acceleration sent (--guided-accel), as the
+#                                       # companion flies through GUIDED
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/depthnav-target}"
@@ -26,6 +29,14 @@ invalid=()
 if [[ -n ${INVALID:-} ]]; then
   invalid=(--invalid "$INVALID")
   suffix+="-invalid"
+fi
+guided=()
+if [[ ${GUIDED:-} == accel ]]; then
+  guided=(--guided-velocity --guided-accel)
+  suffix+="-guided-accel"
+elif [[ -n ${GUIDED:-} ]]; then
+  guided=(--guided-velocity)
+  suffix+="-guided"
 fi
 shopt -s nullglob
 files=(maps/validation/*.toml)
@@ -66,7 +77,7 @@ for candidate in "${candidates[@]}"; do
   mkdir -p "$out"
   echo "suite.sh: $name → $out" >&2
   "$T" eval "${what[@]}" --maps "$maps" --trials "$TRIALS" --seed "$SEED" \
-    "${invalid[@]}" --out "$out" > "$out/eval.log"
+    "${invalid[@]}" "${guided[@]}" --out "$out" > "$out/eval.log"
   results+=("$name$suffix=$out/eval.json")
 done
 

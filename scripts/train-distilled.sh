@@ -13,17 +13,19 @@
 # of the model card.
 #
 #   scripts/train-distilled.sh [OUT.onnx]
+#   CONFIG=train/configs/d3qn-oracle-mixed-guided.toml RUN_DIR=runs/distilled-guided \
+#     scripts/train-distilled.sh      # the same on GUIDED's velocity semantics
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/depthnav-target}"
 cargo build --release -p train
-out_dir=runs/distilled
+out_dir="${RUN_DIR:-runs/distilled}"
 mkdir -p "$out_dir/bin"
 # A copy of the binary, so a rebuild during the hour does not change the runs under way.
 T="$out_dir/bin/train"
 cp "$CARGO_TARGET_DIR/release/train" "$T"
 OUT="${1:-$out_dir/d3qn.onnx}"
-CONFIG=train/configs/d3qn-oracle-mixed.toml
+CONFIG="${CONFIG:-train/configs/d3qn-oracle-mixed.toml}"
 # SEEDS="1 2 3" scripts/train-distilled.sh distils three seeds instead.
 read -r -a SEEDS <<< "${SEEDS:-1 2}"
 TAIL=(90000 100000 110000 120000)

@@ -1,6 +1,7 @@
 """The real `companion` binary against a scripted autopilot (pymavlink TCP server) and a scripted depth
 camera (UDP, the contract's wire format): it commands only an armed, GUIDED, flying vehicle; sends
-BODY_NED velocity + yaw-rate setpoints (type_mask 1479) at the policy rate of the frames' own clock;
+BODY_NED velocity + yaw-rate setpoints (type_mask 1479; 1031 with the turn's acceleration) at the
+policy rate of the frames' own clock;
 stops and says why when frames stop or go bad; goes silent when the heartbeat is lost; refuses bad
 models with a clear message. The flights against the real SITL are in test_hil_*.py.
 
@@ -35,6 +36,7 @@ ARMED = mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 CUSTOM = mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
 BODY_NED = 8
 TYPE_MASK_VELOCITY_YAW_RATE = 1479
+TYPE_MASK_VELOCITY_ACCEL_YAW_RATE = 1031
 FORWARD_SPEEDS = {0.4, 0.8}
 YAW_RATES = {-0.5, -0.25, 0.0, 0.25, 0.5}
 
@@ -284,10 +286,16 @@ def test_flies_body_ned_velocity_and_yaw_rate_at_the_policy_rate(rig):
     assert 14 <= len(setpoints) <= 16, f"{len(setpoints)} decisions for 45 frames at 15 Hz"
     for sp in setpoints:
         assert sp.coordinate_frame == BODY_NED
-        assert sp.type_mask == TYPE_MASK_VELOCITY_YAW_RATE
         assert (sp.target_system, sp.target_component) == (1, 1)
         assert round(sp.vx, 3) in FORWARD_SPEEDS and sp.vy == 0 and sp.vz == 0
         assert round(sp.yaw_rate, 3) in YAW_RATES
+        # A turn carries its centripetal acceleration (clockwise rate x forward speed, to the
+        # right); straight on, the velocity alone.
+        if sp.yaw_rate == 0:
+            assert sp.type_mask == TYPE_MASK_VELOCITY_YAW_RATE
+        else:
+            assert sp.type_mask == TYPE_MASK_VELOCITY_ACCEL_YAW_RATE
+            assert abs(sp.afy - sp.yaw_rate * sp.vx) < 1e-6 and sp.afx == 0 and sp.afz == 0
     assert autopilot.wait_for("STATUSTEXT", lambda m: "flying policy" in m.text)
     rows = decisions.read_text().splitlines()
     assert rows[0].startswith("wall_s,frame_timestamp_us,frame_counter,action")

@@ -244,3 +244,44 @@ def test_global_position_target_and_guided_goto(vehicle):
         cond=lambda m: abs(m.lat - lat2) < 20 and abs(m.lon - home.longitude) < 25 and abs(m.relative_alt - 1500) < 100,
     )
     assert m is not None, "never reached the guided waypoint"
+
+
+def test_the_turns_acceleration_keeps_the_course_on_the_heading(vehicle):
+    """GUIDED turns a body-frame velocity into a north/east one when it arrives and holds it, so in
+    a turn the course lags the heading (a chord). With the turn's centripetal acceleration as well
+    (type_mask 1031, what the companion sends), it moves the held velocity on by it and feeds it
+    forward, as ArduCopter's velocity-and-acceleration target does: the course keeps to the heading
+    (an arc), as in the trainer's simulator."""
+    vehicle.takeoff(1.5)
+
+    def course_minus_heading(type_mask: int) -> float:
+        """1 s straight at 0.8 m/s, then 1.4 s turning clockwise at 0.5 rad/s, setpoints at the
+        policy's 5 Hz of simulated time; the course minus the heading at the end, rad."""
+        latest, next_ms, sent, start_ms = {}, None, 0, None
+        while sent < 12 or "LOCAL_POSITION_NED" not in latest or "ATTITUDE" not in latest:
+            m = vehicle.recv(["LOCAL_POSITION_NED", "ATTITUDE"], timeout=2)
+            assert m is not None, "telemetry stopped"
+            if start_ms is None:
+                start_ms = next_ms = m.time_boot_ms
+            if sent >= 12 and m.time_boot_ms > start_ms + 2400:
+                latest[m.get_type()] = m
+            if sent < 12 and m.time_boot_ms >= next_ms:
+                turning = sent >= 5
+                rate = 0.5 if turning else 0.0
+                mask = type_mask if turning else 1479
+                accel = rate * 0.8 if mask == 1031 else 0.0
+                vehicle.mav.set_position_target_local_ned_send(
+                    0, 1, 1, mavlink.MAV_FRAME_BODY_NED, mask, 0, 0, 0, 0.8, 0, 0, 0, accel, 0, 0, rate
+                )
+                sent += 1
+                next_ms += 200
+        pos, att = latest["LOCAL_POSITION_NED"], latest["ATTITUDE"]
+        # The heading when the position was stamped (the streams are not sent together).
+        yaw = att.yaw + att.yawspeed * (pos.time_boot_ms - att.time_boot_ms) / 1000
+        return wrap_pi(math.atan2(pos.vy, pos.vx) - yaw)
+
+    chord = course_minus_heading(1479)
+    vehicle.fly_body(1.0, forward=0.0)
+    arc = course_minus_heading(1031)
+    assert chord < -0.1, f"velocity alone: the course lags the right turn by {chord:.3f} rad"
+    assert abs(arc) < 0.05, f"with the acceleration: the course is {arc:.3f} rad off the heading"

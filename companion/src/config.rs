@@ -143,6 +143,12 @@ pub struct Args {
     #[arg(long)]
     pub obstacle_distance_hz: Option<f64>,
 
+    /// Send each turn's centripetal acceleration (yaw rate × forward speed, sideways) with the
+    /// velocity, so GUIDED flies the arc the policy was trained on rather than a lagging chord
+    /// (ArduCopter 4.1+ feeds it forward; docs/companion.md, "Setpoints") [default: true].
+    #[arg(long)]
+    pub accel_feedforward: Option<bool>,
+
     /// Identical frames in a row, while flying, that mean a frozen camera; 0 = no check [default: 5].
     #[arg(long)]
     pub frozen_frames: Option<u32>,
@@ -193,6 +199,8 @@ pub struct Settings {
     pub camera_hfov_deg: f32,
     /// Least time between OBSTACLE_DISTANCE messages (None: none sent).
     pub obstacle_distance_period: Option<Duration>,
+    /// Whether turning setpoints carry the turn's centripetal acceleration.
+    pub accel_feedforward: bool,
 }
 
 /// Where depth frames come from.
@@ -275,6 +283,7 @@ impl Args {
             camera_hfov_deg: over.camera_hfov_deg.or(self.camera_hfov_deg),
             frozen_frames: over.frozen_frames.or(self.frozen_frames),
             obstacle_distance_hz: over.obstacle_distance_hz.or(self.obstacle_distance_hz),
+            accel_feedforward: over.accel_feedforward.or(self.accel_feedforward),
             resume_good_frames: over.resume_good_frames.or(self.resume_good_frames),
         }
     }
@@ -366,6 +375,7 @@ impl Args {
             checks,
             resume_good_frames: self.resume_good_frames.unwrap_or(5).max(1),
             camera_hfov_deg: self.camera_hfov_deg.unwrap_or(CAMERA.hfov_deg),
+            accel_feedforward: self.accel_feedforward.unwrap_or(true),
             obstacle_distance_period: match self.obstacle_distance_hz.unwrap_or(10.0) {
                 0.0 => None,
                 hz if hz.is_finite() && (0.1..=100.0).contains(&hz) => {
@@ -465,11 +475,21 @@ mod tests {
     }
 
     #[test]
+    fn turns_carry_their_acceleration_unless_turned_off() {
+        let accel = |argv: &[&str]| flags(argv).resolve().unwrap().accel_feedforward;
+        assert!(accel(&[]));
+        assert!(!accel(&["--accel-feedforward", "false"]));
+        let bad = Args::try_parse_from(["companion", "--accel-feedforward", "sometimes"]);
+        assert!(bad.is_err(), "not a bool");
+    }
+
+    #[test]
     fn the_deploy_config_is_valid() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/companion.toml");
         let s = Args::from_file(&path).unwrap().resolve().unwrap();
         assert_eq!(s.mavlink, LinkAddress::Serial { path: "/dev/serial0".into(), baud: 921_600 });
         assert_eq!(s.obstacle_distance_period, Some(Duration::from_millis(100)));
+        assert!(s.accel_feedforward);
     }
 
     #[test]

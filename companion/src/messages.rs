@@ -13,6 +13,15 @@ use num_traits::FromPrimitive;
 /// MAV_COMP_ID_ONBOARD_COMPUTER: the component id a companion computer uses.
 pub const COMPANION_COMPONENT_ID: u8 = 191;
 
+/// ArduPilot's "velocity + acceleration + yaw rate" type_mask (1031): position and yaw ignored.
+pub const TYPE_MASK_VELOCITY_ACCEL_YAW_RATE: PositionTargetTypemask = {
+    use PositionTargetTypemask as T;
+    T::POSITION_TARGET_TYPEMASK_X_IGNORE
+        .union(T::POSITION_TARGET_TYPEMASK_Y_IGNORE)
+        .union(T::POSITION_TARGET_TYPEMASK_Z_IGNORE)
+        .union(T::POSITION_TARGET_TYPEMASK_YAW_IGNORE)
+};
+
 /// ArduPilot's "velocity + yaw rate" type_mask (1479): position, acceleration and yaw ignored.
 pub const TYPE_MASK_VELOCITY_YAW_RATE: PositionTargetTypemask = {
     use PositionTargetTypemask as T;
@@ -36,19 +45,34 @@ pub struct BodyVelocity {
     pub down_mps: f32,
     /// Yaw rate, rad/s, positive clockwise seen from above (MAVLink's sign).
     pub yaw_rate_cw_rps: f32,
+    /// Acceleration to the right, m/s², fed forward (0: the velocity alone is sent).
+    pub right_accel_mps2: f32,
 }
 
 impl BodyVelocity {
     /// Hover in place: zero velocity, zero yaw rate.
-    pub const STOP: Self =
-        Self { forward_mps: 0.0, right_mps: 0.0, down_mps: 0.0, yaw_rate_cw_rps: 0.0 };
+    pub const STOP: Self = Self {
+        forward_mps: 0.0,
+        right_mps: 0.0,
+        down_mps: 0.0,
+        yaw_rate_cw_rps: 0.0,
+        right_accel_mps2: 0.0,
+    };
 
-    /// The command for a policy action (FLU, counter-clockwise yaw), with a vertical speed `down_mps`.
-    pub fn from_action(action: &Action, down_mps: f32) -> Self {
+    /// The command for a policy action (FLU, counter-clockwise yaw), with a vertical speed
+    /// `down_mps`; with `accel_feedforward`, the turn's centripetal acceleration ω × v.
+    ///
+    /// Why the acceleration: ArduCopter's GUIDED turns a body-frame velocity into a north/east one
+    /// when it arrives and holds it there, so in a turn the course lags the heading (a chord where
+    /// the policy learned an arc). With the acceleration it moves the held velocity on and feeds
+    /// the acceleration forward, and the vehicle flies the arc (docs/sitl-mavlink.md).
+    pub fn from_action(action: &Action, down_mps: f32, accel_feedforward: bool) -> Self {
         let [forward_mps, right_mps, _] = flu_frd([action.forward_mps, 0.0, 0.0]);
         // Angular velocity maps between FLU and FRD like any body vector.
         let [_, _, yaw_rate_cw_rps] = flu_frd([0.0, 0.0, action.yaw_rate_rps]);
-        Self { forward_mps, right_mps, down_mps, yaw_rate_cw_rps }
+        // (0, 0, ω) × (v, 0, 0) = (0, ω v, 0): to the right for a clockwise turn.
+        let right_accel_mps2 = if accel_feedforward { yaw_rate_cw_rps * forward_mps } else { 0.0 };
+        Self { forward_mps, right_mps, down_mps, yaw_rate_cw_rps, right_accel_mps2 }
     }
 }
 
@@ -63,7 +87,8 @@ pub fn timesync_request(local_ns: i64, target: (u8, u8)) -> MavMessage {
     })
 }
 
-/// SET_POSITION_TARGET_LOCAL_NED in BODY_NED with velocity + yaw rate (type_mask 1479).
+/// SET_POSITION_TARGET_LOCAL_NED in BODY_NED with velocity + yaw rate (type_mask 1479), and the
+/// acceleration where there is one (1031).
 // MAVLink deprecates BODY_NED for BODY_FRD, but ArduPilot accepts only BODY_NED (8) for this message.
 #[allow(deprecated)]
 pub fn setpoint(v: &BodyVelocity, target: (u8, u8), time_boot_ms: u32) -> MavMessage {
@@ -72,10 +97,15 @@ pub fn setpoint(v: &BodyVelocity, target: (u8, u8), time_boot_ms: u32) -> MavMes
         target_system: target.0,
         target_component: target.1,
         coordinate_frame: MavFrame::MAV_FRAME_BODY_NED,
-        type_mask: TYPE_MASK_VELOCITY_YAW_RATE,
+        type_mask: if v.right_accel_mps2 == 0.0 {
+            TYPE_MASK_VELOCITY_YAW_RATE
+        } else {
+            TYPE_MASK_VELOCITY_ACCEL_YAW_RATE
+        },
         vx: v.forward_mps,
         vy: v.right_mps,
         vz: v.down_mps,
+        afy: v.right_accel_mps2,
         yaw_rate: v.yaw_rate_cw_rps,
         ..Default::default()
     })
@@ -133,21 +163,46 @@ mod tests {
     #[test]
     fn left_turn_is_negative_mavlink_yaw_rate() {
         // ACTIONS[0] turns left (counter-clockwise) at 0.5 rad/s.
-        let v = BodyVelocity::from_action(&ACTIONS[0], 0.0);
+        let v = BodyVelocity::from_action(&ACTIONS[0], 0.0, false);
         assert_eq!(
             v,
-            BodyVelocity { forward_mps: 0.8, right_mps: 0.0, down_mps: 0.0, yaw_rate_cw_rps: -0.5 }
+            BodyVelocity {
+                forward_mps: 0.8,
+                right_mps: 0.0,
+                down_mps: 0.0,
+                yaw_rate_cw_rps: -0.5,
+                right_accel_mps2: 0.0,
+            }
         );
-        let v = BodyVelocity::from_action(&ACTIONS[9], 0.0);
+        let v = BodyVelocity::from_action(&ACTIONS[9], 0.0, false);
         assert_eq!(v.yaw_rate_cw_rps, 0.5);
         assert_eq!(v.forward_mps, 0.4);
+    }
+
+    #[test]
+    fn the_turns_acceleration_points_into_the_turn() {
+        // Left at 0.5 rad/s, 0.8 m/s: 0.4 m/s² to the left; right at 0.5 rad/s, 0.4 m/s: 0.2 to
+        // the right; straight on: none, and the velocity-only mask.
+        assert_eq!(BodyVelocity::from_action(&ACTIONS[0], 0.0, true).right_accel_mps2, -0.4);
+        assert_eq!(BodyVelocity::from_action(&ACTIONS[9], 0.0, true).right_accel_mps2, 0.2);
+        let turning = setpoint(&BodyVelocity::from_action(&ACTIONS[0], 0.0, true), (1, 1), 0);
+        let straight = setpoint(&BodyVelocity::from_action(&ACTIONS[2], 0.0, true), (1, 1), 0);
+        let (
+            MavMessage::SET_POSITION_TARGET_LOCAL_NED(t),
+            MavMessage::SET_POSITION_TARGET_LOCAL_NED(s),
+        ) = (turning, straight)
+        else {
+            panic!("wrong message")
+        };
+        assert_eq!((t.type_mask.bits(), t.afx, t.afy, t.afz), (1031, 0.0, -0.4, 0.0));
+        assert_eq!((s.type_mask.bits(), s.afy), (1479, 0.0));
     }
 
     #[test]
     #[allow(deprecated)]
     fn setpoint_is_body_ned_velocity_and_yaw_rate() {
         let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) =
-            setpoint(&BodyVelocity::from_action(&ACTIONS[3], 0.0), (1, 1), 42)
+            setpoint(&BodyVelocity::from_action(&ACTIONS[3], 0.0, false), (1, 1), 42)
         else {
             panic!("wrong message")
         };

@@ -366,7 +366,8 @@ pub fn run(settings: &Settings, shutdown: &AtomicBool) -> Result<Summary, StartE
                     continue;
                 };
                 let down = vertical_speed(settings.hold_altitude_m, autopilot.altitude_m);
-                let velocity = BodyVelocity::from_action(&ACTIONS[action], down);
+                let velocity =
+                    BodyVelocity::from_action(&ACTIONS[action], down, settings.accel_feedforward);
                 writer.send(&messages::setpoint(&velocity, target, millis(start)));
                 let frame_to_setpoint_us = received.at.elapsed().as_micros() as u64;
                 let capture_to_setpoint_us =

@@ -161,6 +161,10 @@ pub struct NavEnv {
     clearance: Option<(Arc<World>, ClearanceField)>,
     /// Draws of [`TaskConfig::timing`], reseeded with each episode.
     timing_rng: ChaCha8Rng,
+    /// GUIDED's velocity-and-acceleration target being flown (with
+    /// [`TaskConfig::guided_accel_feedforward`]): world velocity and acceleration at arrival, and
+    /// the simulated time it arrived, s.
+    velocity_accel: Option<([f32; 2], [f32; 2], f64)>,
 }
 
 impl NavEnv {
@@ -213,6 +217,7 @@ impl NavEnv {
             trajectory: None,
             clearance: None,
             timing_rng: ChaCha8Rng::seed_from_u64(seed),
+            velocity_accel: None,
         })
     }
 
@@ -251,6 +256,7 @@ impl NavEnv {
         // Its own stream, so timing draws leave the simulator's sensor noise as it was.
         self.timing_rng = ChaCha8Rng::seed_from_u64(sim_seed ^ 0x7469_6d69_6e67);
         self.stats = EpisodeStats::default();
+        self.velocity_accel = None;
         self.last_xy = position_xy;
         if let Some(t) = &mut self.trajectory {
             t.clear();
@@ -277,17 +283,41 @@ impl NavEnv {
     }
 
     /// Sends the action to the vehicle: a body-frame velocity, or with `guided_world_velocity` the
-    /// world-frame velocity along the current heading that GUIDED makes of it on arrival.
+    /// world-frame velocity along the current heading that GUIDED makes of it on arrival (and
+    /// with `guided_accel_feedforward` the turn's centripetal acceleration, rotated the same way).
     fn command(&mut self, a: &Action) {
         let mut setpoint = Setpoint::body(a.forward_mps, a.yaw_rate_rps, self.altitude_m);
         if self.task.guided_world_velocity {
-            let heading = self.sim.heading();
-            setpoint.horizontal = HorizontalSetpoint::World {
-                east_mps: a.forward_mps * heading.cos(),
-                north_mps: a.forward_mps * heading.sin(),
+            let (sin, cos) = self.sim.heading().sin_cos();
+            let velocity = [a.forward_mps * cos, a.forward_mps * sin];
+            setpoint.horizontal = if self.task.guided_accel_feedforward {
+                // ω × v for a counter-clockwise yaw rate ω: ω·v turned 90° to the left.
+                let accel = [-a.yaw_rate_rps * velocity[1], a.yaw_rate_rps * velocity[0]];
+                self.velocity_accel = Some((velocity, accel, self.sim.time_s()));
+                HorizontalSetpoint::velocity_accel(velocity, accel, 0.0)
+            } else {
+                HorizontalSetpoint::World { east_mps: velocity[0], north_mps: velocity[1] }
             };
         }
         self.sim.set_setpoint(setpoint);
+    }
+
+    /// Steps the simulator `duration_s`; while a velocity-and-acceleration target is held, one
+    /// physics step at a time with the target moved on by its age, as GUIDED moves it each loop.
+    fn advance(&mut self, duration_s: f32) -> Option<Collision> {
+        let Some((velocity, accel, since_s)) = self.velocity_accel else {
+            return self.sim.step(duration_s);
+        };
+        let hz = self.sim.config().physics_hz as f32;
+        let mut collision = None;
+        for _ in 0..(duration_s * hz).round() as u32 {
+            let mut setpoint = *self.sim.setpoint();
+            let age_s = (self.sim.time_s() - since_s) as f32;
+            setpoint.horizontal = HorizontalSetpoint::velocity_accel(velocity, accel, age_s);
+            self.sim.set_setpoint(setpoint);
+            collision = collision.or(self.sim.step(1.0 / hz));
+        }
+        collision
     }
 
     /// Flies `duration_s` on the action, sent again every `guided_resend_hz`-th of a second when
@@ -296,14 +326,14 @@ impl NavEnv {
         let hz = self.sim.config().physics_hz as f32;
         let resend = self.task.guided_world_velocity && self.task.guided_resend_hz > 0.0;
         if !resend {
-            return self.sim.step(duration_s);
+            return self.advance(duration_s);
         }
         let mut left = (duration_s * hz).round() as u32;
         let piece = (hz / self.task.guided_resend_hz).round().max(1.0) as u32;
         let mut collision = None;
         while left > 0 {
             let steps = piece.min(left);
-            collision = collision.or(self.sim.step(steps as f32 / hz));
+            collision = collision.or(self.advance(steps as f32 / hz));
             left -= steps;
             if left > 0 {
                 self.command(a);
@@ -411,7 +441,7 @@ impl Env for NavEnv {
         // The previous setpoint acts for the delay; the next frame is taken `age` before the next
         // decision (both 0 with nominal timing: the setpoint acts at once, the frame ends the step).
         let (delay, age) = self.draw_timing();
-        let mut collision = self.sim.step(delay);
+        let mut collision = self.advance(delay);
         self.command(&a);
         collision = collision.or(self.fly(POLICY_PERIOD_S - delay - age, &a));
         self.push_frame();
@@ -544,10 +574,11 @@ mod tests {
         let world = Arc::new(load_world(Path::new(path)).expect("train map"));
         let spec = ObservationSpec::DEFAULT;
         // Course minus heading after 1 s of 0.8 m/s turning left at 0.5 rad/s (action 0), rad.
-        let lag = |guided: bool, resend_hz: f32| {
+        let lag = |guided: bool, resend_hz: f32, accel: bool| {
             let task = TaskConfig {
                 guided_world_velocity: guided,
                 guided_resend_hz: resend_hz,
+                guided_accel_feedforward: accel,
                 ..TaskConfig::default()
             };
             let mut env = NavEnv::new(world.clone(), task, spec, 1).expect("env");
@@ -561,12 +592,18 @@ mod tests {
             let d = course - env.sim.heading();
             d.sin().atan2(d.cos())
         };
-        let (body, once, resent) = (lag(false, 0.0), lag(true, 0.0), lag(true, 15.0));
+        let (body, once, resent) =
+            (lag(false, 0.0, false), lag(true, 0.0, false), lag(true, 15.0, false));
         // The body-frame setpoint turns with the vehicle (with the controller's centripetal
         // feed-forward): the course keeps to the heading. GUIDED's world-frame one does not.
         assert!(body.abs() < 0.05, "body frame: course {body} rad off the heading");
         assert!(once < -0.1, "world frame once a step: the course lags the left turn ({once} rad)");
         assert!(resent < -0.05 && resent > once, "resent at 15 Hz: less lag ({resent} vs {once})");
+        // With the turn's acceleration, GUIDED moves the held velocity on and feeds it forward:
+        // the course keeps to the heading again, once a step or resent.
+        let (accel, accel_resent) = (lag(true, 0.0, true), lag(true, 15.0, true));
+        assert!(accel.abs() < 0.05, "with the acceleration: course {accel} rad off the heading");
+        assert!(accel_resent.abs() < 0.05, "resent with it: {accel_resent} rad off");
     }
 
     #[test]

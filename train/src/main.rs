@@ -100,6 +100,11 @@ enum Command {
         /// many times a second (the companion's resends: 15).
         #[arg(long, value_name = "RESEND_HZ", num_args = 0..=1, default_missing_value = "0")]
         guided_velocity: Option<f32>,
+        /// With `--guided-velocity`: each setpoint also carries the turn's centripetal
+        /// acceleration, which GUIDED feeds forward and moves the held velocity on by (the
+        /// companion's `accel_feedforward`, on by default).
+        #[arg(long, requires = "guided_velocity")]
+        guided_accel: bool,
         /// Fly only shard I of N (0-based): the trials whose number, map-major (map k, trial t →
         /// k × trials + t), is I modulo N, exactly as the whole evaluation flies them. Join the
         /// shards' directories with `train eval-merge`.
@@ -210,6 +215,7 @@ fn main() -> ExitCode {
             invalid,
             timing,
             guided_velocity,
+            guided_accel,
             shard,
         } => {
             let invalid = invalid.as_deref().map_or(Ok(InvalidPixels::default()), invalid_pixels);
@@ -223,7 +229,7 @@ fn main() -> ExitCode {
                     seed,
                     max_steps,
                     &out,
-                    eval::Conditions { invalid, timing, guided: guided_velocity },
+                    eval::Conditions { invalid, timing, guided: guided_velocity, guided_accel },
                     shard,
                 ),
                 (Err(e), _) | (_, Err(e)) => Err(e.into()),

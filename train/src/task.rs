@@ -150,6 +150,12 @@ pub struct TaskConfig {
     /// `resend_setpoints` sends it with each frame of the 15 Hz camera); 0 = once a step.
     #[arg(long, default_value_t = TaskConfig::default().guided_resend_hz)]
     pub guided_resend_hz: f32,
+    /// With `guided_world_velocity`: each setpoint also carries the turn's centripetal
+    /// acceleration (yaw rate × forward speed, sideways), which GUIDED feeds forward and moves
+    /// the held velocity on by (ArduCopter's velocity-and-acceleration target): the vehicle flies
+    /// the arc again. The companion's `accel_feedforward` sends it.
+    #[arg(long, default_value_t = TaskConfig::default().guided_accel_feedforward)]
+    pub guided_accel_feedforward: bool,
 }
 
 impl Default for TaskConfig {
@@ -174,6 +180,7 @@ impl Default for TaskConfig {
             timing: Timing::default(),
             guided_world_velocity: false,
             guided_resend_hz: 0.0,
+            guided_accel_feedforward: false,
         }
     }
 }

@@ -181,6 +181,11 @@ impl Simulator {
         self.vehicle.set_setpoint(setpoint);
     }
 
+    /// The setpoint the vehicle's controller tracks.
+    pub fn setpoint(&self) -> &Setpoint {
+        self.vehicle.setpoint()
+    }
+
     /// The vehicle's state: position, velocity, attitude… (world ENU, body FLU).
     pub fn state(&self) -> &VehicleState {
         self.vehicle.state()

@@ -26,7 +26,7 @@ pub fn run(
     conditions: Conditions,
     shard: Option<Shard>,
 ) -> Result<(), AnyError> {
-    let Conditions { invalid, timing, guided } = conditions;
+    let Conditions { invalid, timing, guided, guided_accel } = conditions;
     let (mut policy, label) = match (builtin, model) {
         (Some("oracle"), _) => {
             (EvalPolicy::Oracle(crate::oracle::Oracle::default()), "oracle".to_string())
@@ -90,6 +90,7 @@ pub fn run(
         },
         guided_velocity: match guided {
             None => "off".into(),
+            Some(hz) if guided_accel => format!("{hz},accel"),
             Some(hz) => format!("{hz}"),
         },
         wall_s: started.elapsed().as_secs_f64(),

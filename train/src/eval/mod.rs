@@ -174,6 +174,9 @@ pub struct Conditions {
     /// setpoint, sent again this many times a second (0: once a step); `None`: the paper's
     /// simulator ([`TaskConfig::guided_world_velocity`], [`TaskConfig::guided_resend_hz`]).
     pub guided: Option<f32>,
+    /// With `guided`: each setpoint also carries the turn's centripetal acceleration
+    /// ([`TaskConfig::guided_accel_feedforward`]).
+    pub guided_accel: bool,
 }
 
 /// Flies the trials that start at `starts` (some of [`trial_starts`]: a shard's share) as
@@ -193,6 +196,7 @@ pub fn fly_trials(
         timing: conditions.timing,
         guided_world_velocity: conditions.guided.is_some(),
         guided_resend_hz: conditions.guided.unwrap_or(0.0),
+        guided_accel_feedforward: conditions.guided.is_some() && conditions.guided_accel,
         ..TaskConfig::default()
     }
     .with_invalid(conditions.invalid);

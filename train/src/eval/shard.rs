@@ -71,7 +71,8 @@ pub struct Report {
     #[serde(default = "off")]
     pub timing: String,
     /// `--guided-velocity`: each step's velocity held in the world frame as GUIDED holds it, and
-    /// its resend rate (Hz; 0 once a step); or `off` (files written before the option: `off`).
+    /// its resend rate (Hz; 0 once a step), `,accel` with the turn's acceleration fed forward;
+    /// or `off` (files written before the option: `off`).
     #[serde(default = "off")]
     pub guided_velocity: String,
     /// Seconds the evaluation took (a merge: the shards' sum).

@@ -188,6 +188,10 @@ impl Controller {
             HorizontalSetpoint::World { east_mps, north_mps } => {
                 (cap_norm(Vector2::new(east_mps, north_mps), max_speed), Vector2::zeros())
             }
+            HorizontalSetpoint::WorldAccel { east_mps, north_mps, east_mps2, north_mps2 } => (
+                cap_norm(Vector2::new(east_mps, north_mps), max_speed),
+                Vector2::new(east_mps2, north_mps2),
+            ),
             HorizontalSetpoint::Position { east_m, north_m } => {
                 let error = Vector2::new(east_m, north_m) - state.position.xy();
                 (cap_norm(error * gains.position_p, max_speed), Vector2::zeros())

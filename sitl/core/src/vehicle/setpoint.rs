@@ -17,6 +17,19 @@ pub enum HorizontalSetpoint {
         /// Northward speed, m/s.
         north_mps: f32,
     },
+    /// Velocity in the world ENU frame, m/s, and an acceleration fed forward, m/s²: ArduCopter
+    /// GUIDED's velocity-and-acceleration target. Build it with [`HorizontalSetpoint::velocity_accel`],
+    /// which moves the velocity on by the acceleration as the target ages.
+    WorldAccel {
+        /// Eastward speed, m/s.
+        east_mps: f32,
+        /// Northward speed, m/s.
+        north_mps: f32,
+        /// Eastward acceleration, m/s².
+        east_mps2: f32,
+        /// Northward acceleration, m/s².
+        north_mps2: f32,
+    },
     /// Position to hold or fly to, m, world ENU: P on the position error gives the velocity setpoint,
     /// capped at `max_speed_mps`.
     Position {
@@ -25,6 +38,23 @@ pub enum HorizontalSetpoint {
         /// North coordinate, m.
         north_m: f32,
     },
+}
+
+impl HorizontalSetpoint {
+    /// GUIDED's velocity-and-acceleration target `age_s` seconds after it arrived (`velocity`,
+    /// `accel`: world `[east, north]`, m/s and m/s²): ArduCopter projects the velocity forward by
+    /// the acceleration every loop (`AC_PosControl::input_vel_accel_xy`) and feeds the
+    /// acceleration forward, so a target with the turn's centripetal acceleration flies an arc
+    /// where a velocity alone flies a chord. The one place this projection is computed, for the
+    /// SITL's GUIDED and the trainer's emulation of it.
+    pub fn velocity_accel(velocity: [f32; 2], accel: [f32; 2], age_s: f32) -> Self {
+        Self::WorldAccel {
+            east_mps: velocity[0] + accel[0] * age_s,
+            north_mps: velocity[1] + accel[1] * age_s,
+            east_mps2: accel[0],
+            north_mps2: accel[1],
+        }
+    }
 }
 
 /// Vertical motion demanded of the vehicle.
@@ -102,6 +132,9 @@ impl Setpoint {
             | HorizontalSetpoint::World { east_mps: a, north_mps: b }
             | HorizontalSetpoint::Position { east_m: a, north_m: b } => {
                 a.is_finite() && b.is_finite()
+            }
+            HorizontalSetpoint::WorldAccel { east_mps, north_mps, east_mps2, north_mps2 } => {
+                [east_mps, north_mps, east_mps2, north_mps2].iter().all(|v| v.is_finite())
             }
         };
         let vertical = match self.vertical {

@@ -30,6 +30,10 @@ pub enum GuidedTarget {
     Velocity {
         /// Velocity, m/s, ENU.
         velocity: [f32; 3],
+        /// Horizontal acceleration `[east, north]`, m/s² (zero for a velocity alone): fed
+        /// forward, and the velocity moved on by it as the target ages, as ArduCopter's
+        /// velocity-and-acceleration target is (`HorizontalSetpoint::velocity_accel`).
+        accel: [f32; 2],
         /// Heading demand.
         yaw: YawTarget,
     },
@@ -122,8 +126,8 @@ impl Guided {
     /// `heading` (rad, ENU).
     pub fn face(&mut self, heading: f32, view: &VehicleView, hold: [f32; 3]) {
         let target = match self.command {
-            Some(Command { target: GuidedTarget::Velocity { velocity, .. }, .. }) => {
-                GuidedTarget::Velocity { velocity, yaw: YawTarget::Heading(heading) }
+            Some(Command { target: GuidedTarget::Velocity { velocity, accel, .. }, .. }) => {
+                GuidedTarget::Velocity { velocity, accel, yaw: YawTarget::Heading(heading) }
             }
             Some(Command { target: GuidedTarget::Position { position, .. }, .. }) => {
                 GuidedTarget::Position { position, yaw: YawTarget::Heading(heading) }
@@ -158,7 +162,7 @@ impl Guided {
             return hold_at(*hold);
         };
         match cmd.target {
-            GuidedTarget::Velocity { velocity, yaw } => {
+            GuidedTarget::Velocity { velocity, accel, yaw } => {
                 if view.time_s - cmd.received_s > settings.guided_timeout_s as f64 {
                     // ArduCopter stops (velocity zero) and holds where it is.
                     self.command = None;
@@ -173,14 +177,13 @@ impl Guided {
                 } else {
                     VerticalSetpoint::ClimbRate { mps: velocity[2] }
                 };
-                Setpoint {
-                    horizontal: HorizontalSetpoint::World {
-                        east_mps: velocity[0],
-                        north_mps: velocity[1],
-                    },
-                    vertical,
-                    yaw: yaw_setpoint(yaw),
-                }
+                let horizontal = if accel == [0.0; 2] {
+                    HorizontalSetpoint::World { east_mps: velocity[0], north_mps: velocity[1] }
+                } else {
+                    let age_s = (view.time_s - cmd.received_s) as f32;
+                    HorizontalSetpoint::velocity_accel([velocity[0], velocity[1]], accel, age_s)
+                };
+                Setpoint { horizontal, vertical, yaw: yaw_setpoint(yaw) }
             }
             GuidedTarget::Position { position, yaw } => Setpoint {
                 horizontal: HorizontalSetpoint::Position {

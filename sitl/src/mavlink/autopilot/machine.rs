@@ -418,14 +418,29 @@ impl Autopilot {
             Mode::Guided => {
                 let mut sp = self.guided.setpoint(view, settings, &mut self.core.hold);
                 // Simple avoidance acts on GUIDED's velocity control only, as in ArduCopter.
-                if let HorizontalSetpoint::World { east_mps, north_mps } = &mut sp.horizontal {
-                    [*east_mps, *north_mps] = avoid::limit_velocity(
-                        [*east_mps, *north_mps],
+                let velocity = match sp.horizontal {
+                    HorizontalSetpoint::World { east_mps, north_mps }
+                    | HorizontalSetpoint::WorldAccel { east_mps, north_mps, .. } => {
+                        Some([east_mps, north_mps])
+                    }
+                    _ => None,
+                };
+                if let Some(velocity) = velocity {
+                    let limited = avoid::limit_velocity(
+                        velocity,
                         view.yaw,
                         &self.proximity,
                         &settings.avoid,
                         view.time_s,
                     );
+                    // A limited velocity is flown alone: feeding the turn forward would carry
+                    // the vehicle past the limit.
+                    if limited != velocity {
+                        sp.horizontal = HorizontalSetpoint::World {
+                            east_mps: limited[0],
+                            north_mps: limited[1],
+                        };
+                    }
                 }
                 sp
             }

@@ -32,7 +32,8 @@ impl PointMass {
         v.time_s += DT;
         let p = v.position;
         let (mut ve, mut vn) = match sp.horizontal {
-            HorizontalSetpoint::World { east_mps, north_mps } => (east_mps, north_mps),
+            HorizontalSetpoint::World { east_mps, north_mps }
+            | HorizontalSetpoint::WorldAccel { east_mps, north_mps, .. } => (east_mps, north_mps),
             HorizontalSetpoint::Body { forward_mps, left_mps } => {
                 let (s, c) = v.yaw.sin_cos();
                 (c * forward_mps - s * left_mps, s * forward_mps + c * left_mps)
@@ -120,7 +121,11 @@ fn auto_disarm_when_it_never_takes_off() {
 #[test]
 fn guided_velocity_then_timeout_holds() {
     let (mut ap, mut pm) = airborne();
-    let target = GuidedTarget::Velocity { velocity: [0.5, 0.0, 0.0], yaw: YawTarget::Rate(0.2) };
+    let target = GuidedTarget::Velocity {
+        velocity: [0.5, 0.0, 0.0],
+        accel: [0.0; 2],
+        yaw: YawTarget::Rate(0.2),
+    };
     assert!(ap.guided_target(Ok(target), &pm.view));
     assert_eq!(ap.guided_now(), Some(target));
     run(&mut ap, &mut pm, 2.0, &[]);
@@ -142,7 +147,11 @@ fn guided_velocity_then_timeout_holds() {
 fn refused_setpoint_stops_and_says_why() {
     let (mut ap, mut pm) = airborne();
     ap.guided_target(
-        Ok(GuidedTarget::Velocity { velocity: [1.0, 0.0, 0.0], yaw: YawTarget::Hold }),
+        Ok(GuidedTarget::Velocity {
+            velocity: [1.0, 0.0, 0.0],
+            accel: [0.0; 2],
+            yaw: YawTarget::Hold,
+        }),
         &pm.view,
     );
     run(&mut ap, &mut pm, 1.0, &[]);
@@ -160,7 +169,8 @@ fn setpoints_are_ignored_on_the_floor_and_outside_guided() {
     let pm = PointMass::new();
     ap.set_mode(Mode::Guided, &pm.view, &[]).unwrap();
     ap.arm(&pm.view, false, &Settings::default()).unwrap();
-    let t = GuidedTarget::Velocity { velocity: [1.0, 0.0, 0.0], yaw: YawTarget::Hold };
+    let t =
+        GuidedTarget::Velocity { velocity: [1.0, 0.0, 0.0], accel: [0.0; 2], yaw: YawTarget::Hold };
     assert!(!ap.guided_target(Ok(t), &pm.view), "on the floor");
     let (mut ap, pm) = airborne();
     ap.set_mode(Mode::Loiter, &pm.view, &[]).unwrap();
@@ -356,7 +366,8 @@ fn run_with(ap: &mut Autopilot, pm: &mut PointMass, seconds: f64, settings: &Set
 /// Flies GUIDED east at 1 m/s from over home under `settings`, whose fence is 2 m out: still in
 /// GUIDED at 1.5 m, in `then` (the action) once past it.
 fn fly_east_out_of_2m(ap: &mut Autopilot, pm: &mut PointMass, settings: &Settings, then: Mode) {
-    let east = GuidedTarget::Velocity { velocity: [1.0, 0.0, 0.0], yaw: YawTarget::Hold };
+    let east =
+        GuidedTarget::Velocity { velocity: [1.0, 0.0, 0.0], accel: [0.0; 2], yaw: YawTarget::Hold };
     assert!(ap.guided_target(Ok(east), &pm.view));
     run_with(ap, pm, 1.5, settings);
     assert_eq!(ap.mode(), Mode::Guided, "1.5 m east: inside the fence");
@@ -474,7 +485,11 @@ fn the_min_altitude_fence_enables_on_the_climb_breaches_on_a_descent_and_rtl_lan
     ap.takeoff(1.5, &pm.view).unwrap();
     run_with(&mut ap, &mut pm, 3.0, &settings);
     assert_eq!(texts(&mut ap).last().unwrap(), "Min Alt fence enabled (auto enable)");
-    let down = GuidedTarget::Velocity { velocity: [0.0, 0.0, -0.5], yaw: YawTarget::Hold };
+    let down = GuidedTarget::Velocity {
+        velocity: [0.0, 0.0, -0.5],
+        accel: [0.0; 2],
+        yaw: YawTarget::Hold,
+    };
     assert!(ap.guided_target(Ok(down), &pm.view));
     run_with(&mut ap, &mut pm, 0.5, &settings);
     assert_eq!(ap.mode(), Mode::Guided, "0.25 m down: still above 1 m");

@@ -7,8 +7,11 @@
 //!   vehicle's yaw-aligned frame, position relative to the vehicle; yaw relative to the heading).
 //!   Body vectors are rotated by the heading when the message arrives, as ArduPilot does.
 //! - type_mask: position is ignored only when all three position bits are set (likewise velocity,
-//!   acceleration); velocity alone (3527: yaw held; 1479: with yaw rate), position alone, or both.
-//!   Acceleration and force targets are refused: the simulated controller has no such input.
+//!   acceleration); velocity alone (3527: yaw held; 1479: with yaw rate), velocity and
+//!   acceleration (1031: with yaw rate; ArduCopter's `set_velaccel`: the horizontal acceleration
+//!   is rotated like the velocity, fed forward and moves the held velocity on as it ages; the
+//!   vertical one is checked but not fed forward), position alone, or position and velocity.
+//!   Force targets, and acceleration alone or with a position, are refused.
 //! - A NaN, infinite or implausible value in a field that is used refuses the whole message; the
 //!   caller stops the vehicle and reports the reason.
 
@@ -78,6 +81,8 @@ pub mod mask {
 pub const MAX_SPEED_MPS: f32 = 30.0;
 /// Largest position or offset component accepted, m.
 pub const MAX_DISTANCE_M: f32 = 10_000.0;
+/// Largest acceleration component accepted, m/s².
+pub const MAX_ACCEL_MPS2: f32 = 100.0;
 /// Largest yaw rate accepted, rad/s.
 pub const MAX_YAW_RATE_RPS: f32 = 10.0;
 
@@ -119,8 +124,11 @@ pub fn interpret(t: &LocalTarget, pose: Pose, home: [f32; 3]) -> Result<GuidedTa
     let pos_ignore = m & mask::POSITION == mask::POSITION;
     let vel_ignore = m & mask::VELOCITY == mask::VELOCITY;
     let acc_ignore = m & mask::ACCELERATION == mask::ACCELERATION;
-    if !acc_ignore || m & mask::FORCE != 0 {
-        return Err("acceleration/force targets not supported".into());
+    if m & mask::FORCE != 0 {
+        return Err("force targets not supported".into());
+    }
+    if !acc_ignore && !(pos_ignore && !vel_ignore) {
+        return Err("acceleration is supported with a velocity alone".into());
     }
     if pos_ignore && vel_ignore {
         return Err(format!("type_mask {m} sets neither position nor velocity"));
@@ -158,9 +166,16 @@ pub fn interpret(t: &LocalTarget, pose: Pose, home: [f32; 3]) -> Result<GuidedTa
     }
 
     check("velocity", &t.velocity, MAX_SPEED_MPS)?;
+    let to_en = |[n, e]: [f32; 2]| if body { body_frd_to_en([n, e], pose.yaw) } else { [e, n] };
     let [vn, ve, vd] = t.velocity;
-    let [east, north] = if body { body_frd_to_en([vn, ve], pose.yaw) } else { [ve, vn] };
-    Ok(GuidedTarget::Velocity { velocity: [east, north, -vd], yaw })
+    let [east, north] = to_en([vn, ve]);
+    let accel = if acc_ignore {
+        [0.0; 2]
+    } else {
+        check("acceleration", &t.acceleration, MAX_ACCEL_MPS2)?;
+        to_en([t.acceleration[0], t.acceleration[1]])
+    };
+    Ok(GuidedTarget::Velocity { velocity: [east, north, -vd], accel, yaw })
 }
 
 #[cfg(test)]
@@ -175,6 +190,7 @@ mod tests {
 
     const VELOCITY_ONLY: u16 = 3527;
     const VELOCITY_YAW_RATE: u16 = 1479;
+    const VELOCITY_ACCEL_YAW_RATE: u16 = 1031;
     const POSITION_ONLY: u16 = 3576;
 
     fn target(frame: u8, type_mask: u16) -> LocalTarget {
@@ -203,13 +219,48 @@ mod tests {
         t.velocity = [1.0, 0.5, 0.0]; // forward 1, right 0.5
         t.yaw_rate = 0.3; // clockwise
         match interpret(&t, POSE, HOME).unwrap() {
-            GuidedTarget::Velocity { velocity, yaw } => {
+            GuidedTarget::Velocity { velocity, accel, yaw } => {
                 // Facing north: forward = north, right = east.
                 assert!(close(velocity, [0.5, 1.0, 0.0]), "{velocity:?}");
+                assert_eq!(accel, [0.0; 2]);
                 assert_eq!(yaw, YawTarget::Rate(-0.3));
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn body_acceleration_is_rotated_with_the_velocity() {
+        // What the companion sends turning right: forward 0.8 m/s, the turn's 0.4 m/s² to the
+        // right (0.5 rad/s clockwise × 0.8 m/s).
+        let mut t = target(MAV_FRAME_BODY_NED, VELOCITY_ACCEL_YAW_RATE);
+        t.velocity = [0.8, 0.0, 0.0];
+        t.acceleration = [0.0, 0.4, 0.0];
+        t.yaw_rate = 0.5;
+        let GuidedTarget::Velocity { velocity, accel, yaw } = interpret(&t, POSE, HOME).unwrap()
+        else {
+            panic!()
+        };
+        // Facing north: forward = north, right = east.
+        assert!(close(velocity, [0.0, 0.8, 0.0]), "{velocity:?}");
+        assert!(close([accel[0], accel[1], 0.0], [0.4, 0.0, 0.0]), "{accel:?}");
+        assert_eq!(yaw, YawTarget::Rate(-0.5));
+        // LOCAL_NED: north, east as given.
+        t.frame = MAV_FRAME_LOCAL_NED;
+        let GuidedTarget::Velocity { accel, .. } = interpret(&t, POSE, HOME).unwrap() else {
+            panic!()
+        };
+        assert_eq!(accel, [0.4, 0.0]);
+        // Checked like the velocity; refused alone, with a position, or as a force.
+        t.acceleration[1] = f32::NAN;
+        assert_eq!(interpret(&t, POSE, HOME).unwrap_err(), "acceleration y is NaN");
+        t.acceleration[1] = 0.4;
+        let alone = target(MAV_FRAME_LOCAL_NED, VELOCITY_ACCEL_YAW_RATE | mask::VELOCITY);
+        assert!(interpret(&alone, POSE, HOME).unwrap_err().contains("velocity alone"));
+        let with_position = target(MAV_FRAME_LOCAL_NED, VELOCITY_ACCEL_YAW_RATE & !mask::POSITION);
+        assert!(interpret(&with_position, POSE, HOME).is_err());
+        let force = target(MAV_FRAME_LOCAL_NED, VELOCITY_ACCEL_YAW_RATE | mask::FORCE);
+        assert_eq!(interpret(&force, POSE, HOME).unwrap_err(), "force targets not supported");
     }
 
     #[test]
@@ -218,7 +269,11 @@ mod tests {
         t.velocity = [1.0, 2.0, -0.5];
         assert_eq!(
             interpret(&t, POSE, HOME).unwrap(),
-            GuidedTarget::Velocity { velocity: [2.0, 1.0, 0.5], yaw: YawTarget::Hold }
+            GuidedTarget::Velocity {
+                velocity: [2.0, 1.0, 0.5],
+                accel: [0.0; 2],
+                yaw: YawTarget::Hold
+            }
         );
     }
 

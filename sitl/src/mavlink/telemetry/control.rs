@@ -14,25 +14,33 @@ use crate::mavlink::autopilot::{GuidedTarget, YawTarget};
 /// POSITION_TARGET_LOCAL_NED: in GUIDED, the target flown now (the takeoff climb's, the last
 /// SET_POSITION_TARGET's, or the position held), in LOCAL_NED relative to home; `None` outside
 /// GUIDED, as ArduCopter sends it only there. The type mask marks what means something: a position
-/// or a velocity (a level velocity target's vz 0 holds the altitude), never an acceleration; the
+/// or a velocity (a level velocity target's vz 0 holds the altitude), with its horizontal
+/// acceleration where it carries one (afz 0: the controller feeds no vertical one forward); the
 /// yaw or yaw rate the target carries, both ignored when it holds the heading. (ArduCopter always
 /// marks yaw and yaw rate ignored and sends them as 0.)
 pub(super) fn position_target_local_ned(s: &Snapshot) -> Option<MavMessage> {
     use PositionTargetTypemask as M;
-    let mut type_mask = M::POSITION_TARGET_TYPEMASK_AX_IGNORE
+    let accel_ignore = M::POSITION_TARGET_TYPEMASK_AX_IGNORE
         | M::POSITION_TARGET_TYPEMASK_AY_IGNORE
         | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE;
-    let (mut position, mut velocity) = ([0.0; 3], [0.0; 3]);
+    let mut type_mask = M::empty();
+    let (mut position, mut velocity, mut accel) = ([0.0; 3], [0.0; 3], [0.0; 3]);
     let yaw = match s.guided? {
         GuidedTarget::Position { position: p, yaw } => {
             position = s.relative_ned(p);
-            type_mask |= M::POSITION_TARGET_TYPEMASK_VX_IGNORE
+            type_mask |= accel_ignore
+                | M::POSITION_TARGET_TYPEMASK_VX_IGNORE
                 | M::POSITION_TARGET_TYPEMASK_VY_IGNORE
                 | M::POSITION_TARGET_TYPEMASK_VZ_IGNORE;
             yaw
         }
-        GuidedTarget::Velocity { velocity: v, yaw } => {
+        GuidedTarget::Velocity { velocity: v, accel: a, yaw } => {
             velocity = enu_to_ned(v);
+            if a == [0.0; 2] {
+                type_mask |= accel_ignore;
+            } else {
+                accel = enu_to_ned([a[0], a[1], 0.0]);
+            }
             type_mask |= M::POSITION_TARGET_TYPEMASK_X_IGNORE
                 | M::POSITION_TARGET_TYPEMASK_Y_IGNORE
                 | M::POSITION_TARGET_TYPEMASK_Z_IGNORE;
@@ -63,9 +71,9 @@ pub(super) fn position_target_local_ned(s: &Snapshot) -> Option<MavMessage> {
         vx: velocity[0],
         vy: velocity[1],
         vz: velocity[2],
-        afx: 0.0,
-        afy: 0.0,
-        afz: 0.0,
+        afx: accel[0],
+        afy: accel[1],
+        afz: accel[2],
         yaw,
         yaw_rate,
         type_mask,
@@ -158,7 +166,11 @@ mod tests {
     #[test]
     fn position_target_reports_a_velocity() {
         assert_eq!(position_target_local_ned(&snapshot()), None, "not in GUIDED");
-        let velocity = GuidedTarget::Velocity { velocity: [0.5, 1.0, 0.0], yaw: YawTarget::Hold };
+        let velocity = GuidedTarget::Velocity {
+            velocity: [0.5, 1.0, 0.0],
+            accel: [0.0; 2],
+            yaw: YawTarget::Hold,
+        };
         let t = target(&Snapshot { guided: Some(velocity), ..snapshot() });
         // Velocity only, heading held: the mask a velocity-only setpoint carries (3527).
         assert_eq!(t.type_mask.bits(), 3527);
@@ -169,7 +181,11 @@ mod tests {
 
     #[test]
     fn position_target_carries_yaw_rate_or_heading() {
-        let rate = GuidedTarget::Velocity { velocity: [0.0, 0.8, 0.2], yaw: YawTarget::Rate(0.3) };
+        let rate = GuidedTarget::Velocity {
+            velocity: [0.0, 0.8, 0.2],
+            accel: [0.0; 2],
+            yaw: YawTarget::Rate(0.3),
+        };
         let t = target(&Snapshot { guided: Some(rate), ..snapshot() });
         assert_eq!(t.type_mask.bits(), 1479, "velocity + yaw rate");
         assert_eq!((t.vx, t.vy, t.vz, t.yaw_rate), (0.8, 0.0, -0.2, -0.3));

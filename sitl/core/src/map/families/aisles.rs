@@ -31,7 +31,9 @@ pub(super) fn aisles(rng: &mut impl Rng, name: String) -> Map {
     let mut segments = vec![(main, hl - end)];
     if run > 7.5 && rng.random::<bool>() {
         let width = cm(rng.random_range(1.8..2.6));
-        let at = main + cm(rng.random_range(2.5..=run - width - 2.5));
+        // Shelves of at least 2.5 m either side of it where the run allows; a run under
+        // width + 5 m (only just over 7.5 m, with a wide aisle) keeps 2.5 m on the inner side.
+        let at = main + cm(rng.random_range(2.5..=(run - width - 2.5).max(2.5)));
         segments = vec![(main, at), (at + width, hl - end)];
     }
     let gaps = rng.random_range(0.0..0.15f32);

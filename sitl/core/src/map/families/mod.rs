@@ -448,6 +448,19 @@ mod tests {
         }
     }
 
+    /// Training draws thousands of rooms from one running generator, so a draw that only a
+    /// rare seed reaches must not panic (an aisles room with a run just over 7.5 m and a wide
+    /// cross aisle once asked for an empty range and ended a training run at 5k steps).
+    #[test]
+    fn every_family_draws_a_room_from_any_seed() {
+        for family in Family::ALL {
+            for seed in 0..4000 {
+                let map = std::panic::catch_unwind(|| room(family, seed));
+                assert!(map.is_ok(), "{} {seed}: the generator panicked", family.name());
+            }
+        }
+    }
+
     #[test]
     fn a_seed_gives_one_room_and_families_differ() {
         for seed in 0..5 {
