@@ -127,7 +127,8 @@ pub fn interpret(t: &LocalTarget, pose: Pose, home: [f32; 3]) -> Result<GuidedTa
     if m & mask::FORCE != 0 {
         return Err("force targets not supported".into());
     }
-    if !acc_ignore && !(pos_ignore && !vel_ignore) {
+    let velocity_alone = pos_ignore && !vel_ignore;
+    if !acc_ignore && !velocity_alone {
         return Err("acceleration is supported with a velocity alone".into());
     }
     if pos_ignore && vel_ignore {
@@ -254,7 +255,6 @@ mod tests {
         // Checked like the velocity; refused alone, with a position, or as a force.
         t.acceleration[1] = f32::NAN;
         assert_eq!(interpret(&t, POSE, HOME).unwrap_err(), "acceleration y is NaN");
-        t.acceleration[1] = 0.4;
         let alone = target(MAV_FRAME_LOCAL_NED, VELOCITY_ACCEL_YAW_RATE | mask::VELOCITY);
         assert!(interpret(&alone, POSE, HOME).unwrap_err().contains("velocity alone"));
         let with_position = target(MAV_FRAME_LOCAL_NED, VELOCITY_ACCEL_YAW_RATE & !mask::POSITION);
@@ -342,6 +342,10 @@ mod tests {
     fn unsupported_frames_and_masks_are_refused() {
         assert!(interpret(&target(6, VELOCITY_ONLY), POSE, HOME).is_err());
         assert!(interpret(&target(MAV_FRAME_LOCAL_NED, 0xffff), POSE, HOME).is_err());
-        assert!(interpret(&target(MAV_FRAME_LOCAL_NED, 0b110_000_000_111), POSE, HOME).is_err());
+        // Acceleration with a position (velocity ignored), and a force.
+        assert!(interpret(&target(MAV_FRAME_LOCAL_NED, 0b110_000_111_000), POSE, HOME).is_err());
+        assert!(interpret(&target(MAV_FRAME_LOCAL_NED, 0b111_000_000_111), POSE, HOME).is_err());
+        // Velocity and acceleration, yaw and yaw rate ignored: ArduCopter's set_velaccel.
+        assert!(interpret(&target(MAV_FRAME_LOCAL_NED, 0b110_000_000_111), POSE, HOME).is_ok());
     }
 }

@@ -180,6 +180,19 @@ mod tests {
     }
 
     #[test]
+    fn position_target_reports_the_acceleration_a_target_carries() {
+        // East 0.8 m/s turning left: the turn's 0.4 m/s² to the north.
+        let turning = GuidedTarget::Velocity {
+            velocity: [0.8, 0.0, 0.0],
+            accel: [0.0, 0.4],
+            yaw: YawTarget::Rate(0.5),
+        };
+        let t = target(&Snapshot { guided: Some(turning), ..snapshot() });
+        assert_eq!(t.type_mask.bits(), 1031, "velocity + acceleration + yaw rate");
+        assert_eq!((t.afx, t.afy, t.afz), (0.4, 0.0, -0.0), "NED: north first");
+    }
+
+    #[test]
     fn position_target_carries_yaw_rate_or_heading() {
         let rate = GuidedTarget::Velocity {
             velocity: [0.0, 0.8, 0.2],

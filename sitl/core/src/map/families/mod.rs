@@ -450,11 +450,14 @@ mod tests {
 
     /// Training draws thousands of rooms from one running generator, so a draw that only a
     /// rare seed reaches must not panic (an aisles room with a run just over 7.5 m and a wide
-    /// cross aisle once asked for an empty range and ended a training run at 5k steps).
+    /// cross aisle once asked for an empty range and ended a training run at 5k steps; with the
+    /// old draw this test fails at aisles seed 4746).
     #[test]
     fn every_family_draws_a_room_from_any_seed() {
         for family in Family::ALL {
-            for seed in 0..4000 {
+            // Aisles seed 4746 was such a room.
+            let seeds = if family == Family::Aisles { 0..10_000 } else { 0..4000 };
+            for seed in seeds {
                 let map = std::panic::catch_unwind(|| room(family, seed));
                 assert!(map.is_ok(), "{} {seed}: the generator panicked", family.name());
             }
