@@ -41,12 +41,20 @@ GCS_SYSTEM, GCS_COMPONENT = 255, 190
 VEHICLE = (1, 1)  # the autopilot's system and component
 
 
+# The packages whose binaries are built together, as scripts/build-release.sh builds them: cargo
+# unifies dependency features over one invocation's packages, so one package at a time would
+# compile most dependencies once per package.
+BINARY_PACKAGES = ("sitl", "companion", "train")
+
+
 def cargo_binary(package: str, name: str, release: bool = True) -> Path:
-    """Builds `package`'s binary `name` and returns its path ($<NAME>_BIN overrides)."""
+    """Builds the binaries of BINARY_PACKAGES and returns `package`'s `name` ($<NAME>_BIN overrides)."""
     env_override = os.environ.get(f"{name.upper().replace('-', '_')}_BIN")
     if env_override:
         return Path(env_override)
-    cmd = ["cargo", "build", "-q", "-p", package, "--bin", name, "--message-format=json"]
+    assert package in BINARY_PACKAGES, f"{package} is not one of {BINARY_PACKAGES}"
+    cmd = ["cargo", "build", "-q", "--bins", "--message-format=json"]
+    cmd += [arg for p in BINARY_PACKAGES for arg in ("-p", p)]
     if release:
         cmd.append("--release")
     out = subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True).stdout

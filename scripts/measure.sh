@@ -11,7 +11,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/depthnav-target}"
 T="$CARGO_TARGET_DIR/release/train"
-[[ -x $T ]] || cargo build --release -p train
+[[ -x $T ]] || scripts/build-release.sh
 INVALID=0.1,0.2,0.2,0.02
 case ${1:-} in
   --policy)

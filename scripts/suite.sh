@@ -17,7 +17,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/depthnav-target}"
 T="$CARGO_TARGET_DIR/release/train"
-[[ -x $T ]] || cargo build --release -p train
+[[ -x $T ]] || scripts/build-release.sh
 DEFAULT_TRIALS=20
 DEFAULT_SEED=13
 TRIALS="${TRIALS:-$DEFAULT_TRIALS}"

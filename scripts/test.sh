@@ -16,8 +16,9 @@ cargo clippy --workspace --all-targets --quiet -- -D warnings
 echo "== cargo test"
 cargo test --workspace --quiet
 echo "== release binaries for the end-to-end tests"
-# One build per package, as the scripts build them, so the tests never start cargo themselves.
-for pkg in sitl companion train; do cargo build --release --quiet -p "$pkg" --bins; done
+# The one release build every script uses (one cargo invocation: one set of dependency features),
+# so the tests never start cargo themselves and nothing is compiled twice.
+bash scripts/build-release.sh --quiet
 export SITL_BIN="$CARGO_TARGET_DIR/release/sitl"
 export COMPANION_BIN="$CARGO_TARGET_DIR/release/companion"
 export COMPANION_BENCH_BIN="$CARGO_TARGET_DIR/release/companion-bench"

@@ -18,7 +18,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/depthnav-target}"
-cargo build --release -p train
+scripts/build-release.sh
 out_dir="${RUN_DIR:-runs/distilled}"
 mkdir -p "$out_dir/bin"
 # A copy of the binary, so a rebuild during the hour does not change the runs under way.

@@ -14,7 +14,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/depthnav-target}"
 T="$CARGO_TARGET_DIR/release/train"
-[[ -x $T ]] || cargo build --release -p train
+[[ -x $T ]] || scripts/build-release.sh
 DEFAULT_ROOMS="2001 2002 2003 2004 2005 2006 2007 2008 2009 2010"
 DEFAULT_SEED=11
 ROOMS="${ROOMS:-$DEFAULT_ROOMS}"
