@@ -1,4 +1,5 @@
-//! The column-wise caster: 2D rays against prism footprints, then a height test per row.
+//! The column-wise caster: 2D rays against prism footprints; the camera turns each footprint
+//! interval into runs of rows (`camera.rs`).
 
 use crate::map::{Footprint, Prism};
 
@@ -77,8 +78,8 @@ impl ColumnCaster {
         }
     }
 
-    /// Footprint intervals along the unit horizontal direction `dir`, sorted by entry distance,
-    /// closer than `max_dist` m, testing every prism.
+    /// Footprint intervals along the unit horizontal direction `dir` that begin closer than
+    /// `max_dist` m, in no particular order, testing every prism.
     pub fn intervals(&mut self, dir: [f32; 2], max_dist: f32) -> &[Interval] {
         let Self { locals, intervals, .. } = self;
         collect_intervals(locals, 0..locals.len(), dir, max_dist, intervals);
@@ -171,41 +172,9 @@ impl ColumnCaster {
             }
         }
     }
-
-    /// The nearest hit, in horizontal metres, of a ray through the intervals of the last
-    /// [`Self::intervals`] call climbing `slope` m per horizontal metre from height `z0`; also
-    /// the floor (z = 0) and the ceiling. `None` if nothing is hit before `max_dist`.
-    pub fn first_hit(&self, z0: f32, slope: f32, ceiling: f32, max_dist: f32) -> Option<f32> {
-        let mut best = max_dist;
-        if slope < 0.0 {
-            best = best.min(-z0 / slope);
-        } else if slope > 0.0 {
-            best = best.min((ceiling - z0) / slope);
-        }
-        for iv in &self.intervals {
-            if iv.enter >= best {
-                break;
-            }
-            // The stretch of the ray whose height lies within the prism's.
-            let (lo, hi) = if slope == 0.0 {
-                if z0 < iv.z_min || z0 > iv.z_max {
-                    continue;
-                }
-                (f32::NEG_INFINITY, f32::INFINITY)
-            } else {
-                let (a, b) = ((iv.z_min - z0) / slope, (iv.z_max - z0) / slope);
-                (a.min(b), a.max(b))
-            };
-            let enter = iv.enter.max(lo);
-            if enter <= iv.exit.min(hi) {
-                best = best.min(enter);
-            }
-        }
-        (best < max_dist).then_some(best)
-    }
 }
 
-/// The footprint intervals of prisms `which` along `dir`, closer than `max_dist`, sorted by entry.
+/// The footprint intervals of prisms `which` along `dir` that begin closer than `max_dist`.
 fn collect_intervals(
     locals: &[(Local, f32, f32)],
     which: impl Iterator<Item = usize>,
@@ -222,7 +191,6 @@ fn collect_intervals(
             out.push(Interval { enter, exit, z_min, z_max, prism: i as u32 });
         }
     }
-    out.sort_unstable_by(|a, b| a.enter.total_cmp(&b.enter));
 }
 
 impl Local {
