@@ -13,8 +13,10 @@ echo "== cargo fmt --check"
 cargo fmt --all -- --check
 echo "== cargo clippy"
 cargo clippy --workspace --all-targets --quiet -- -D warnings
-echo "== cargo test"
-cargo test --workspace --quiet
+echo "== cargo test (release profile)"
+# Release, not the test profile: the tests then link the very dependency builds the release
+# binaries below use, so a cold run compiles tract, burn and rapier once instead of twice.
+cargo test --release --workspace --quiet
 echo "== release binaries for the end-to-end tests"
 # The one release build every script uses (one cargo invocation: one set of dependency features),
 # so the tests never start cargo themselves and nothing is compiled twice.

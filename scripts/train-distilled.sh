@@ -18,41 +18,14 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/depthnav-target}"
-scripts/build-release.sh
 out_dir="${RUN_DIR:-runs/distilled}"
-mkdir -p "$out_dir/bin"
-# A copy of the binary, so a rebuild during the hour does not change the runs under way.
-T="$out_dir/bin/train"
-cp "$CARGO_TARGET_DIR/release/train" "$T"
 OUT="${1:-$out_dir/d3qn.onnx}"
 CONFIG="${CONFIG:-train/configs/d3qn-oracle-mixed.toml}"
 # SEEDS="1 2 3" scripts/train-distilled.sh distils three seeds instead.
 read -r -a SEEDS <<< "${SEEDS:-1 2}"
 TAIL=(90000 100000 110000 120000)
-
-train_seed() {
-  local seed=$1
-  "$T" run --config "$CONFIG" --seed "$seed" --exp-name "distilled_s$seed" --runs-dir "$out_dir" \
-    --quiet > "$out_dir/seed$seed.log" 2>&1
-  echo "seed $seed done: $(ls -d "$out_dir"/distilled_s"$seed"__*)"
-}
-
-# Two runs at a time: one per core.
-running=0
-for seed in "${SEEDS[@]}"; do
-  if ls -d "$out_dir"/distilled_s"$seed"__*/summary.json > /dev/null 2>&1; then
-    echo "seed $seed already trained"
-    continue
-  fi
-  echo "training seed $seed (log: $out_dir/seed$seed.log)"
-  train_seed "$seed" &
-  running=$((running + 1))
-  if (( running == 2 )); then
-    wait -n
-    running=$((running - 1))
-  fi
-done
-wait
+scripts/train-seeds.sh "$CONFIG" "$out_dir" "${SEEDS[@]}"
+T="$out_dir/bin/train"
 
 members=()
 for seed in "${SEEDS[@]}"; do
