@@ -22,17 +22,21 @@ T="$out_dir/bin/train"
 
 # checkpoint_best/state.json's best_score: the mean success over the selection worlds plus mean
 # steps / 10⁶ (train::d3qn::keep_if_best). Ties go to the first seed listed.
-best_run= best_score=
+runs=()
 for seed in "${SEEDS[@]}"; do
-  run=$(ls -d "$out_dir"/distilled_s"$seed"__* | tail -n 1)
-  read -r step score < <(python3 -c 'import json, sys
-s = json.load(open(sys.argv[1]))
-print(s["global_step"], s["best_score"])' "$run/checkpoint_best/state.json")
-  echo "seed $seed: checkpoint_best at step $step, selection score $score"
-  if [[ -z $best_score ]] || python3 -c 'import sys; sys.exit(not float(sys.argv[1]) > float(sys.argv[2]))' "$score" "$best_score"; then
-    best_run=$run best_score=$score
-  fi
+  runs+=("$(ls -d "$out_dir"/distilled_s"$seed"__* | tail -n 1)")
 done
-echo "chosen: $best_run (selection score $best_score)"
+best_run=$(python3 - "${runs[@]}" <<'PY'
+import json, sys
+best = None
+for run in sys.argv[1:]:
+    state = json.load(open(f"{run}/checkpoint_best/state.json"))
+    print(f"{run}: checkpoint_best at step {state['global_step']}, selection score {state['best_score']}", file=sys.stderr)
+    if best is None or state["best_score"] > best[1]:
+        best = (run, state["best_score"])
+print(best[0])
+PY
+)
+echo "chosen: $best_run"
 "$T" export "$best_run/checkpoint_best" -o "$OUT"
 echo "wrote $OUT"
