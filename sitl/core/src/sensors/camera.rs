@@ -91,6 +91,12 @@ impl ColumnRows<'_> {
     }
 }
 
+/// A camera-frame horizontal direction turned by the yaw whose sine and cosine are given.
+#[inline]
+fn rotated(dir: [f32; 2], sin: f32, cos: f32) -> [f32; 2] {
+    [cos * dir[0] - sin * dir[1], sin * dir[0] + cos * dir[1]]
+}
+
 /// The smaller of two depths, as one `minss`: depths here are never NaN, so `f32::min`'s NaN rule
 /// would only cost instructions in the innermost loops.
 #[inline]
@@ -192,7 +198,7 @@ impl DepthCamera {
         debug_assert!(self.background.iter().all(|&d| d <= max));
         let rows = ColumnRows { rise: &self.rows, inverse: &self.inverse_rows, focal: self.focal };
         for (c, &(dir, stretch)) in self.columns.iter().enumerate() {
-            let world_dir = [cos * dir[0] - sin * dir[1], sin * dir[0] + cos * dir[1]];
+            let world_dir = rotated(dir, sin, cos);
             let intervals = self.caster.column_intervals(c, world_dir, max * stretch);
             self.column.copy_from_slice(&self.background);
             for iv in intervals {
@@ -301,7 +307,7 @@ mod tests {
                 reference.begin(world.prisms(), [p[0], p[1]]);
                 let (sin, cos) = yaw.sin_cos();
                 for (c, &(dir, stretch)) in camera.columns.iter().enumerate() {
-                    let world_dir = [cos * dir[0] - sin * dir[1], sin * dir[0] + cos * dir[1]];
+                    let world_dir = rotated(dir, sin, cos);
                     let max_dist = config.max_range_m * stretch;
                     let intervals = reference.intervals(world_dir, max_dist).to_vec();
                     for (r, &rise) in camera.rows.iter().enumerate() {
