@@ -36,12 +36,16 @@ fn main() {
     let mut means = Vec::new();
     println!("| round | frames | mean per frame |\n|--:|--:|--:|");
     for round in 1..=rounds {
-        let start = Instant::now();
+        // Only the frame is timed: the checksum, a chain of 3,072 dependent additions, took
+        // 3–4 µs a frame when it was inside the timed loop.
+        let mut elapsed = std::time::Duration::ZERO;
         for &(at, yaw) in &poses {
+            let start = Instant::now();
             camera.render_level(&world, at, yaw, &mut image);
+            elapsed += start.elapsed();
             checksum += black_box(&image).data.iter().map(|&d| d as f64).sum::<f64>();
         }
-        let us = start.elapsed().as_secs_f64() * 1e6 / poses.len() as f64;
+        let us = elapsed.as_secs_f64() * 1e6 / poses.len() as f64;
         println!("| {round} | {} | {us:.1} µs |", poses.len());
         means.push(us);
     }

@@ -93,7 +93,7 @@ impl ColumnRows<'_> {
 
 /// A camera-frame horizontal direction turned by the yaw whose sine and cosine are given.
 #[inline]
-fn rotated(dir: [f32; 2], sin: f32, cos: f32) -> [f32; 2] {
+pub(super) fn rotated(dir: [f32; 2], sin: f32, cos: f32) -> [f32; 2] {
     [cos * dir[0] - sin * dir[1], sin * dir[0] + cos * dir[1]]
 }
 

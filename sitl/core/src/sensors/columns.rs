@@ -1,6 +1,7 @@
 //! The column-wise caster: 2D rays against prism footprints; the camera turns each footprint
 //! interval into runs of rows (`camera.rs`).
 
+use super::camera::rotated;
 use crate::map::{Footprint, Prism};
 
 /// One prism as seen from a sensor position, precomputed once per frame.
@@ -31,9 +32,9 @@ pub struct Interval {
 #[derive(Debug, Clone, Default)]
 pub struct ColumnCaster {
     locals: Vec<(Local, f32, f32)>,
-    /// Per prism, the bearings it covers from the sensor: `(centre, half width)`, rad, ENU; half
-    /// width ≥ π when the sensor is inside its bounding circle.
-    spans: Vec<(f32, f32)>,
+    /// Per prism, its bounding circle as seen from the sensor: the centre relative to the sensor
+    /// (x, y, m) and the radius, m.
+    bounds: Vec<([f32; 2], f32)>,
     intervals: Vec<Interval>,
     /// Per camera column, the prisms its ray may meet ([`Self::select_columns`]).
     by_column: Vec<Vec<u32>>,
@@ -43,21 +44,13 @@ impl ColumnCaster {
     /// Prepares the prisms for rays from `origin` (x, y, m).
     pub fn begin(&mut self, prisms: &[Prism], origin: [f32; 2]) {
         self.locals.clear();
-        self.spans.clear();
+        self.bounds.clear();
         for p in prisms {
             let (centre, radius) = match p.footprint {
                 Footprint::Circle { center, radius } => (center, radius),
                 Footprint::Rect { center, half, .. } => (center, half[0].hypot(half[1])),
             };
-            let (dx, dy) = (centre[0] - origin[0], centre[1] - origin[1]);
-            let dist = dx.hypot(dy);
-            // A little slack so rounding never drops a ray that grazes the bounding circle.
-            let half_width = if dist > radius * 1.001 {
-                (radius / dist).asin() + 1e-3
-            } else {
-                std::f32::consts::TAU
-            };
-            self.spans.push((dy.atan2(dx), half_width));
+            self.bounds.push(([centre[0] - origin[0], centre[1] - origin[1]], radius));
             let local = match p.footprint {
                 Footprint::Circle { center, radius } => {
                     let rel = [center[0] - origin[0], center[1] - origin[1]];
@@ -87,32 +80,45 @@ impl ColumnCaster {
     }
 
     /// For a camera `width` columns wide with focal length `focal` px looking along `yaw` (rad,
-    /// ENU), which prisms each column's ray may meet: those whose bearing span (from
-    /// [`Self::begin`]) covers the column's bearing, `yaw − atan(u)` with `u = (c + ½ − w/2) / focal`,
-    /// with a column of margin each side for rounding. A 90° camera sees about a quarter of a
-    /// room's prisms, each over a few columns, so [`Self::column_intervals`] tests far fewer.
+    /// ENU), which prisms each column's ray may meet: those whose bounding circle (from
+    /// [`Self::begin`]) lies across the column, with a column of margin each side for rounding. A
+    /// 90° camera sees about a quarter of a room's prisms, each over a few columns, so
+    /// [`Self::column_intervals`] tests far fewer. The circle's two tangent rays are projected
+    /// onto the image plane, `column = −(left / forward)·focal + w/2 − ½`: no trigonometry per
+    /// prism, which was a quarter of a frame's instructions when bearings were angles.
     pub fn select_columns(&mut self, yaw: f32, width: usize, focal: f32) {
-        use std::f32::consts::{FRAC_PI_2, PI, TAU};
         self.by_column.resize_with(width, Vec::new);
         for list in &mut self.by_column[..width] {
             list.clear();
         }
         let last = width as i64 - 1;
-        for (i, &(centre, half_width)) in self.spans.iter().enumerate() {
-            let (first, end) = if half_width >= PI {
+        let centre_column = width as f32 / 2.0 - 0.5;
+        let column = |[forward, left]: [f32; 2]| -left / forward * focal + centre_column;
+        let (sin, cos) = yaw.sin_cos();
+        for (i, &(rel, radius)) in self.bounds.iter().enumerate() {
+            // The circle's centre in the camera's level frame (forward, left).
+            let [f, l] = rotated(rel, -sin, cos);
+            let d2 = f * f + l * l;
+            let (first, end) = if d2 <= (radius * 1.001) * (radius * 1.001) {
                 (0, last)
             } else {
-                // Bearing relative to the optical axis, counter-clockwise; columns go clockwise.
-                let rel = (centre - yaw + PI).rem_euclid(TAU) - PI;
-                let (lo, hi) = (
-                    (rel - half_width).max(-FRAC_PI_2 + 1e-4),
-                    (rel + half_width).min(FRAC_PI_2 - 1e-4),
-                );
-                if lo > hi {
-                    continue;
-                }
-                let column = |phi: f32| -phi.tan() * focal + width as f32 / 2.0 - 0.5;
-                ((column(hi).floor() as i64 - 1).max(0), (column(lo).ceil() as i64 + 1).min(last))
+                // sin and cos of the tangents' angle to the centre, with 1e-3 rad or more of
+                // slack so rounding never drops a ray that grazes the circle: R/d + 1e-3 < 1 here.
+                let s = radius / d2.sqrt() + 1e-3;
+                let c = (1.0 - s * s).sqrt();
+                // The tangents counter-clockwise (left in the image) and clockwise of the centre.
+                let left_tangent = [f * c - l * s, l * c + f * s];
+                let right_tangent = [f * c + l * s, l * c - f * s];
+                let (first, end) = match (left_tangent[0] > 0.0, right_tangent[0] > 0.0) {
+                    (true, true) => (column(left_tangent).floor(), column(right_tangent).ceil()),
+                    // Past the right edge of the half-plane ahead: on to the last column.
+                    (true, false) => (column(left_tangent).floor(), f32::INFINITY),
+                    (false, true) => (f32::NEG_INFINITY, column(right_tangent).ceil()),
+                    // Both tangents behind: the circle (under 180° wide) is behind the camera.
+                    (false, false) => continue,
+                };
+                // `as` saturates, so the infinities stay at the ends.
+                ((first as i64).saturating_sub(1).max(0), (end as i64).saturating_add(1).min(last))
             };
             for c in first..=end {
                 self.by_column[c as usize].push(i as u32);
@@ -147,10 +153,17 @@ impl ColumnCaster {
         let step = TAU / n as f32;
         let (sin, cos) = yaw.sin_cos();
         ranges.fill(max_dist);
-        for (&(local, z_min, z_max), &(centre, half_width)) in self.locals.iter().zip(&self.spans) {
+        for (&(local, z_min, z_max), &(rel, radius)) in self.locals.iter().zip(&self.bounds) {
             if z < z_min || z > z_max {
                 continue;
             }
+            // The bearings the prism covers: centre ± half width, rad, ENU; all of them when the
+            // sensor is inside its bounding circle.
+            let dist = rel[0].hypot(rel[1]);
+            // A little slack so rounding never drops a ray that grazes the bounding circle.
+            let half_width =
+                if dist > radius * 1.001 { (radius / dist).asin() + 1e-3 } else { TAU };
+            let centre = rel[1].atan2(rel[0]);
             let (first, last) = if half_width >= std::f32::consts::PI {
                 (0, n as i64 - 1)
             } else {
