@@ -1,6 +1,7 @@
 """Commands a ground station sends in flight, answered as ArduCopter answers them: DO_CHANGE_SPEED
-(the speed of GUIDED's position moves), CONDITION_YAW, DO_REPOSITION (COMMAND_INT), and RC input
-(RC_CHANNELS_OVERRIDE), which this SITL ignores but says so. Map A at 5x speed-up (conftest.py)."""
+(the speed of GUIDED's position moves), CONDITION_YAW, DO_REPOSITION (COMMAND_INT), DO_SET_HOME,
+and RC input (RC_CHANNELS_OVERRIDE), which this SITL ignores but says so. Map A at 5x speed-up
+(conftest.py)."""
 
 import math
 import time
@@ -98,6 +99,45 @@ def test_do_reposition_flies_there_and_changes_mode_only_when_asked(vehicle):
     assert back is not None, "never came back"
     # Latitude/longitude 0/0 is refused (ArduCopter's Location::sanitize), and changes nothing.
     assert reposition(vehicle, 0, 0, 1.5).result == mavlink.MAV_RESULT_DENIED
+
+
+def set_home_int(vehicle, lat: int, lon: int, alt: float, frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT):
+    vehicle.mav.command_int_send(1, 1, frame, mavlink.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 0, 0, lat, lon, alt)
+    return vehicle.recv("COMMAND_ACK", cond=lambda m: m.command == mavlink.MAV_CMD_DO_SET_HOME)
+
+
+def test_do_set_home_moves_where_rtl_lands_and_keeps_the_local_frame(vehicle):
+    origin = vehicle.recv("GLOBAL_POSITION_INT")
+    # On the floor, before arming: home 3 m north and 1 m east of the origin, at the floor's
+    # height (0 above the current home).
+    lat = origin.lat + round(3.0 / METRES_PER_E7)
+    lon = origin.lon + round(1.0 / (METRES_PER_E7 * math.cos(math.radians(origin.lat * 1e-7))))
+    assert set_home_int(vehicle, lat, lon, 0.0).result == mavlink.MAV_RESULT_ACCEPTED
+    # HOME_POSITION comes unasked (ArduPilot sends it when home moves), in both forms.
+    home = vehicle.recv("HOME_POSITION", timeout=3)
+    assert home is not None, "no HOME_POSITION after DO_SET_HOME"
+    assert abs(home.latitude - lat) <= 2 and abs(home.longitude - lon) <= 2, home
+    assert abs(home.x - 3.0) < 0.05 and abs(home.y - 1.0) < 0.05 and abs(home.z) < 0.01, home
+    # The origin stays: GPS_GLOBAL_ORIGIN and the LOCAL_NED frame do not move with home.
+    ack = vehicle.command(mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN)
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    ekf_origin = vehicle.recv("GPS_GLOBAL_ORIGIN", timeout=3)
+    assert (ekf_origin.latitude, ekf_origin.longitude) == (origin.lat, origin.lon), ekf_origin
+    here = vehicle.recv("LOCAL_POSITION_NED")
+    assert math.hypot(here.x, here.y) < 0.1, "the vehicle has not moved, nor has the local frame"
+    # Locked: arming at the origin leaves home where it was set; RTL flies there and lands.
+    vehicle.takeoff(1.5)
+    assert vehicle.set_mode("RTL") == mavlink.MAV_RESULT_ACCEPTED
+    assert vehicle.wait_armed(False, timeout=40) is not None, "RTL never landed and disarmed"
+    landed = vehicle.recv("LOCAL_POSITION_NED")
+    assert abs(landed.x - 3.0) < 0.3 and abs(landed.y - 1.0) < 0.3, f"landed at {landed.x:.2f}, {landed.y:.2f}"
+    # param1 1 puts home where the vehicle is (COMMAND_LONG); a frame without latitude and
+    # longitude is refused.
+    ack = vehicle.command(mavlink.MAV_CMD_DO_SET_HOME, 1)
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    home = vehicle.recv("HOME_POSITION", timeout=3)
+    assert abs(home.x - landed.x) < 0.05 and abs(home.y - landed.y) < 0.05, home
+    assert set_home_int(vehicle, lat, lon, 0.0, mavlink.MAV_FRAME_BODY_NED).result == mavlink.MAV_RESULT_DENIED
 
 
 def test_rc_override_is_ignored_but_answered(vehicle):

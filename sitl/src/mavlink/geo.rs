@@ -55,12 +55,12 @@ impl GeoOrigin {
         self.lat_deg.to_radians().cos().max(0.01)
     }
 
-    /// Home latitude and longitude, degrees ×1e7 (MAVLink's integer form).
+    /// The origin's latitude and longitude, degrees ×1e7 (MAVLink's integer form).
     pub fn origin_e7(&self) -> (i32, i32) {
         ((self.lat_deg * 1e7).round() as i32, (self.lon_deg * 1e7).round() as i32)
     }
 
-    /// Offset from home `[east, north]` (m) → latitude, longitude, degrees ×1e7.
+    /// Offset from the origin `[east, north]` (m) → latitude, longitude, degrees ×1e7.
     pub fn to_global(&self, east_north_m: [f32; 2]) -> (i32, i32) {
         let (lat0, lon0) = (self.lat_deg * 1e7, self.lon_deg * 1e7);
         let lat = lat0 + east_north_m[1] as f64 / METRES_PER_E7;
@@ -68,12 +68,19 @@ impl GeoOrigin {
         (lat.round() as i32, lon.round() as i32)
     }
 
-    /// Latitude, longitude (degrees ×1e7) → offset from home `[east, north]`, m.
+    /// Latitude, longitude (degrees ×1e7) → offset from the origin `[east, north]`, m.
     pub fn to_local(&self, lat_e7: i32, lon_e7: i32) -> [f32; 2] {
         let (lat0, lon0) = (self.lat_deg * 1e7, self.lon_deg * 1e7);
         let north = (lat_e7 as f64 - lat0) * METRES_PER_E7;
         let east = (lon_e7 as f64 - lon0) * METRES_PER_E7 * self.lon_scale();
         [east as f32, north as f32]
+    }
+
+    /// Offset from the origin `[east, north, up]` (m) → latitude, longitude (degrees ×1e7) and
+    /// altitude above sea level (mm).
+    pub fn to_geodetic(&self, enu_m: [f32; 3]) -> (i32, i32, i32) {
+        let (lat, lon) = self.to_global([enu_m[0], enu_m[1]]);
+        (lat, lon, ((self.alt_amsl_m + enu_m[2] as f64) * 1000.0).round() as i32)
     }
 }
 

@@ -163,6 +163,14 @@ impl Missions {
         missions
     }
 
+    /// DO_SET_HOME: item 0 is home at its new latitude, longitude (×1e7) and AMSL altitude (m),
+    /// as ArduPilot's mission reads item 0 from the vehicle's home.
+    pub fn set_home(&mut self, lat_e7: i32, lon_e7: i32, alt_amsl_m: f32) {
+        let home = MissionItem { x: lat_e7, y: lon_e7, z: alt_amsl_m, ..self.items[0] };
+        self.items[0] = home;
+        self.commands[0] = mission_command(&home, &self.geo);
+    }
+
     fn store(&mut self, items: Vec<MissionItem>) {
         self.commands = items.iter().map(|i| mission_command(i, &self.geo)).collect();
         self.items = items;

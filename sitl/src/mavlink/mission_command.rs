@@ -33,8 +33,8 @@ fn is_quiet(command: MavCmd) -> bool {
     )
 }
 
-/// Where an item points: its altitude above home by frame (AMSL for GLOBAL, down for LOCAL_NED,
-/// above home otherwise), and its horizontal position (latitude/longitude in the global frames,
+/// Where an item points: its altitude by frame (AMSL for GLOBAL and down for LOCAL_NED, both from
+/// the origin; above home otherwise), and its horizontal position (latitude/longitude in the global frames,
 /// 0/0 meaning "here"; north/east ×1e4 m in LOCAL_NED; here in any other frame).
 fn location(item: &MissionItem, geo: &GeoOrigin) -> Location {
     let local_ned = mav_frame::of(item.frame) == Some(MavFrame::MAV_FRAME_LOCAL_NED);
@@ -52,7 +52,8 @@ fn location(item: &MissionItem, geo: &GeoOrigin) -> Location {
     } else {
         None
     };
-    Location { offset, up_m }
+    let absolute = mav_frame::is_amsl(item.frame) || local_ned;
+    Location { offset, up_m, absolute }
 }
 
 /// A stored item as the autopilot flies it.
@@ -101,12 +102,18 @@ mod tests {
         // Global 0/0 is "here"; GLOBAL is above sea level; LOCAL_NED is north/east ×1e4, z down.
         assert_eq!(
             decode(16, 6, 0, 0, 2.0),
-            NavItem::Waypoint { at: Location { offset: None, up_m: 2.0 }, hold_s: 0.0 }
+            NavItem::Waypoint {
+                at: Location { offset: None, up_m: 2.0, absolute: false },
+                hold_s: 0.0
+            }
         );
         assert_eq!(decode(22, 0, 0, 0, 586.0), NavItem::Takeoff { up_m: 2.0 });
         assert_eq!(
             decode(16, 1, 20_000, 10_000, -1.5),
-            NavItem::Waypoint { at: Location { offset: Some([1.0, 2.0]), up_m: 1.5 }, hold_s: 0.0 }
+            NavItem::Waypoint {
+                at: Location { offset: Some([1.0, 2.0]), up_m: 1.5, absolute: true },
+                hold_s: 0.0
+            }
         );
         assert_eq!(decode(19, 3, 0, 0, 1.0), NavItem::LoiterTime { at: None, hold_s: 0.0 });
         assert_eq!(decode(21, 3, 0, 0, 0.0), NavItem::Land { offset: None });

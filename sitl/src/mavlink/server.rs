@@ -491,10 +491,14 @@ impl VehicleLoop {
     fn follow(&mut self, from: Origin, followup: Followup) {
         match followup {
             Followup::None => {}
-            Followup::Send(id) => {
+            Followup::Send(id) | Followup::Broadcast(id) => {
                 let snapshot = self.vehicle.snapshot(&self.params, self.missions.items().len());
+                let to = match followup {
+                    Followup::Broadcast(_) => Destination::All,
+                    _ => Destination::Link(from.link),
+                };
                 if let Some(msg) = telemetry::build(id, &snapshot) {
-                    self.outbox.message(Destination::Link(from.link), msg);
+                    self.outbox.message(to, msg);
                 }
             }
             Followup::StreamRates { groups, hz } => {

@@ -67,9 +67,11 @@ pub struct Snapshot {
     pub attitude_ned: [f32; 3],
     /// Body rates, FRD, rad/s.
     pub rates_frd: [f32; 3],
-    /// Home (local origin), m.
+    /// Home, m (DO_SET_HOME or arming moves it).
     pub home: [f32; 3],
-    /// Home's geodetic position.
+    /// The local origin (ArduPilot's EKF origin: home at boot), m.
+    pub origin: [f32; 3],
+    /// The origin's geodetic position.
     pub geo: GeoOrigin,
     /// Motors armed.
     pub armed: bool,
@@ -107,20 +109,25 @@ impl Snapshot {
         (self.time_s * 1000.0) as u32
     }
 
-    /// A world ENU point in the local NED frame (origin home), m.
+    /// A world ENU point in the local NED frame (from the origin), m.
     fn relative_ned(&self, p: [f32; 3]) -> [f32; 3] {
-        enu_to_ned([p[0] - self.home[0], p[1] - self.home[1], p[2] - self.home[2]])
+        enu_to_ned([p[0] - self.origin[0], p[1] - self.origin[1], p[2] - self.origin[2]])
     }
 
     fn local_ned(&self) -> [f32; 3] {
         self.relative_ned(self.position)
     }
 
+    /// A world ENU point's latitude and longitude (×1e7) and AMSL altitude (mm).
+    fn geodetic(&self, p: [f32; 3]) -> (i32, i32, i32) {
+        let o = self.origin;
+        self.geo.to_geodetic([p[0] - o[0], p[1] - o[1], p[2] - o[2]])
+    }
+
+    /// The vehicle's latitude, longitude, AMSL altitude (mm) and height above home (mm).
     fn global(&self) -> (i32, i32, i32, i32) {
-        let (lat, lon) =
-            self.geo.to_global([self.position[0] - self.home[0], self.position[1] - self.home[1]]);
+        let (lat, lon, alt_mm) = self.geodetic(self.position);
         let rel_mm = ((self.position[2] - self.home[2]) * 1000.0).round() as i32;
-        let alt_mm = (self.geo.alt_amsl_m * 1000.0).round() as i32 + rel_mm;
         (lat, lon, alt_mm, rel_mm)
     }
 
@@ -321,16 +328,18 @@ fn attitude_quaternion(s: &Snapshot) -> MavMessage {
     })
 }
 
-/// HOME_POSITION.
+/// HOME_POSITION: home's latitude, longitude and AMSL altitude, and its place in the local
+/// NED frame (x, y, z from the origin), as ArduPilot sends it.
 pub fn home_position(s: &Snapshot) -> MavMessage {
-    let (lat, lon) = s.geo.origin_e7();
+    let (latitude, longitude, altitude) = s.geodetic(s.home);
+    let [x, y, z] = s.relative_ned(s.home);
     MavMessage::HOME_POSITION(HOME_POSITION_DATA {
-        latitude: lat,
-        longitude: lon,
-        altitude: (s.geo.alt_amsl_m * 1000.0).round() as i32,
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
+        latitude,
+        longitude,
+        altitude,
+        x,
+        y,
+        z,
         q: [1.0, 0.0, 0.0, 0.0],
         approach_x: 0.0,
         approach_y: 0.0,
@@ -339,7 +348,7 @@ pub fn home_position(s: &Snapshot) -> MavMessage {
     })
 }
 
-/// GPS_GLOBAL_ORIGIN: the EKF origin, which is home (the spawn, on the floor), as ArduPilot
+/// GPS_GLOBAL_ORIGIN: the EKF origin (the spawn, on the floor: home at boot), as ArduPilot
 /// answers a request for it.
 pub fn gps_global_origin(s: &Snapshot) -> MavMessage {
     let (latitude, longitude) = s.geo.origin_e7();
@@ -407,6 +416,7 @@ mod tests {
             attitude_ned: [0.0, 0.0, 1.0],
             rates_frd: [0.0; 3],
             home: [0.0, 0.0, 0.1],
+            origin: [0.0, 0.0, 0.1],
             geo: GeoOrigin::default(),
             armed: true,
             mode: Mode::Guided,

@@ -127,6 +127,7 @@ impl Vehicle {
             attitude_ned,
             rates_frd,
             home: ap.home(),
+            origin: ap.origin(),
             geo: self.geo,
             armed: ap.armed(),
             mode: ap.mode(),

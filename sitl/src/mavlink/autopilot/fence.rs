@@ -153,8 +153,11 @@ pub struct FenceStatus {
 /// Where the vehicle is, as the fence checks it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FencePosition {
-    /// m east and north of home.
+    /// m east and north of home (the circle).
     pub offset_m: [f32; 2],
+    /// m east and north of the origin (the uploaded zones, whose corners are latitudes and
+    /// longitudes).
+    pub from_origin_m: [f32; 2],
     /// m above home.
     pub altitude_m: f32,
     /// Landing, landed or disarmed (ArduCopter's `is_landing_or_landed`): the minimum altitude
@@ -291,7 +294,7 @@ impl Fence {
         let circle_on = cfg.enabled && cfg.circle;
         let breached = &mut self.breached.circle;
         fresh.circle = check_one(circle_on, breached, &mut self.circle, distance, cfg.radius_m);
-        fresh.polygon = self.check_polygon(cfg, at.offset_m);
+        fresh.polygon = self.check_polygon(cfg, at.from_origin_m);
         if fresh.any() {
             if !was.any() {
                 self.breach_time_s = time_s;
@@ -385,7 +388,8 @@ mod tests {
 
     /// In the air `distance_m` east of home, `altitude_m` up.
     fn at(distance_m: f32, altitude_m: f32) -> FencePosition {
-        FencePosition { offset_m: [distance_m, 0.0], altitude_m, landing_or_landed: false }
+        let offset_m = [distance_m, 0.0];
+        FencePosition { offset_m, from_origin_m: offset_m, altitude_m, landing_or_landed: false }
     }
 
     fn fresh(

@@ -40,7 +40,8 @@ pub struct Autopilot {
 }
 
 impl Autopilot {
-    /// Disarmed in STABILIZE on the floor at `home` (world ENU, m), which is also the local origin.
+    /// Disarmed in STABILIZE on the floor at `home` (world ENU, m), which is also the local origin
+    /// for good.
     pub fn new(home: [f32; 3]) -> Self {
         Self {
             mode: Mode::Stabilize,
@@ -88,9 +89,21 @@ impl Autopilot {
         self.core.landed
     }
 
-    /// Home and local origin, world ENU, m.
+    /// Home, world ENU, m (RTL's destination; heights above home are measured from it).
     pub fn home(&self) -> [f32; 3] {
         self.core.home
+    }
+
+    /// The local origin (ArduPilot's EKF origin), world ENU, m: the LOCAL_NED frames and
+    /// latitude/longitude are measured from it. Home at boot; it never moves.
+    pub fn origin(&self) -> [f32; 3] {
+        self.core.origin
+    }
+
+    /// DO_SET_HOME: home is now `home` (world ENU, m), and stays there through later arming.
+    pub fn set_home(&mut self, home: [f32; 3]) {
+        self.core.home = home;
+        self.core.home_locked = true;
     }
 
     /// The mission item AUTO flies next (1-based; 0 is home).
@@ -174,6 +187,10 @@ impl Autopilot {
             }
         }
         self.armed = true;
+        // ArduCopter's arming moves home to where the vehicle is, unless DO_SET_HOME locked it.
+        if !self.core.home_locked {
+            self.core.home = view.position;
+        }
         self.landed_since = self.core.landed.then_some(view.time_s);
         self.capture_holds(view);
         self.core.text(Severity::Info, "Arming motors");
@@ -468,9 +485,10 @@ impl Autopilot {
     /// [`GIVE_UP_DISTANCE_M`] outside it lands, otherwise FENCE_ACTION. Back inside, "Fence breach
     /// cleared".
     fn fence_check(&mut self, view: &VehicleView, settings: &Settings, mission: &[MissionCommand]) {
-        let home = self.core.home;
+        let (home, origin) = (self.core.home, self.core.origin);
         let at = FencePosition {
             offset_m: [view.position[0] - home[0], view.position[1] - home[1]],
+            from_origin_m: [view.position[0] - origin[0], view.position[1] - origin[1]],
             altitude_m: view.position[2] - home[2],
             landing_or_landed: !self.armed
                 || self.core.landed

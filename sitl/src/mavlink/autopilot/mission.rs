@@ -14,13 +14,16 @@ use super::setpoints::{
 use super::types::{Core, Event, Settings, Severity, VehicleView};
 use crate::vehicle::Setpoint;
 
-/// A point a mission item names, relative to home.
+/// A point a mission item names: a latitude/longitude (as metres from the origin) and a height
+/// above home.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Location {
-    /// `[east, north]` of home, m; `None`: where the vehicle is when the item starts.
+    /// `[east, north]` of the origin, m; `None`: where the vehicle is when the item starts.
     pub offset: Option<[f32; 2]>,
-    /// Height above home, m.
+    /// Height above home, m, or above the origin when `absolute`.
     pub up_m: f32,
+    /// `up_m` is measured from the origin (an AMSL or LOCAL_NED altitude), not from home.
+    pub absolute: bool,
 }
 
 /// What a mission item asks for.
@@ -252,20 +255,20 @@ impl Executor {
             }
             NavItem::Waypoint { at, hold_s } => {
                 if first {
-                    self.item.target = target(&at, view, core.home);
+                    self.item.target = target(&at, view, core);
                 }
                 self.arrive_and_wait(core, hold_s, true, view, settings)
             }
             NavItem::LoiterTime { at, hold_s } => {
                 if first {
-                    self.item.target = at.map_or(view.position, |at| target(&at, view, core.home));
+                    self.item.target = at.map_or(view.position, |at| target(&at, view, core));
                 }
                 self.arrive_and_wait(core, hold_s, false, view, settings)
             }
             NavItem::Land { offset } => {
                 if first {
-                    let at = Location { offset, up_m: 0.0 };
-                    let t = target(&at, view, core.home);
+                    let at = Location { offset, up_m: 0.0, absolute: false };
+                    let t = target(&at, view, core);
                     self.item.target = [t[0], t[1], view.position[2]];
                 }
                 let target = self.item.target;
@@ -340,10 +343,11 @@ impl Executor {
 }
 
 /// `at` in world ENU; `None` offsets are the vehicle's position now.
-fn target(at: &Location, view: &VehicleView, home: [f32; 3]) -> [f32; 3] {
+fn target(at: &Location, view: &VehicleView, core: &Core) -> [f32; 3] {
     let xy = match at.offset {
-        Some([east, north]) => [home[0] + east, home[1] + north],
+        Some([east, north]) => [core.origin[0] + east, core.origin[1] + north],
         None => [view.position[0], view.position[1]],
     };
-    [xy[0], xy[1], home[2] + at.up_m]
+    let datum = if at.absolute { core.origin } else { core.home };
+    [xy[0], xy[1], datum[2] + at.up_m]
 }

@@ -204,7 +204,10 @@ fn cmd(item: NavItem) -> MissionCommand {
 
 /// Item 0: home (never flown).
 fn home() -> MissionCommand {
-    cmd(NavItem::Waypoint { at: Location { offset: Some([0.0, 0.0]), up_m: 0.0 }, hold_s: 0.0 })
+    cmd(NavItem::Waypoint {
+        at: Location { offset: Some([0.0, 0.0]), up_m: 0.0, absolute: false },
+        hold_s: 0.0,
+    })
 }
 
 #[test]
@@ -213,7 +216,7 @@ fn auto_flies_takeoff_waypoint_land() {
         home(),
         cmd(NavItem::Takeoff { up_m: 1.5 }),
         cmd(NavItem::Waypoint {
-            at: Location { offset: Some([2.0, 1.0]), up_m: 1.0 },
+            at: Location { offset: Some([2.0, 1.0]), up_m: 1.0, absolute: false },
             hold_s: 0.0,
         }),
         cmd(NavItem::Do { id: 183, quiet: true }), // DO_SET_SERVO: done at once
@@ -238,7 +241,7 @@ fn auto_flies_takeoff_waypoint_land() {
 
 #[test]
 fn waypoint_waits_its_hold_time_and_autocontinue_off_stops() {
-    let at = Location { offset: Some([1.0, 0.0]), up_m: 1.5 };
+    let at = Location { offset: Some([1.0, 0.0]), up_m: 1.5, absolute: false };
     let mission = [
         home(),
         cmd(NavItem::Takeoff { up_m: 1.5 }),
@@ -285,8 +288,13 @@ fn rtl_item_returns_home_and_skipped_commands_are_reported() {
 
 #[test]
 fn auto_on_the_floor_needs_a_takeoff_first() {
-    let mission =
-        [home(), cmd(NavItem::Waypoint { at: Location { offset: None, up_m: 1.0 }, hold_s: 0.0 })];
+    let mission = [
+        home(),
+        cmd(NavItem::Waypoint {
+            at: Location { offset: None, up_m: 1.0, absolute: false },
+            hold_s: 0.0,
+        }),
+    ];
     let mut ap = Autopilot::new(HOME);
     let pm = PointMass::new();
     ap.set_mode(Mode::Guided, &pm.view, &mission).unwrap();
@@ -342,7 +350,7 @@ fn change_speed_lasts_for_guided_and_auto_until_the_mode_changes() {
     let mission = [
         home(),
         cmd(NavItem::Waypoint {
-            at: Location { offset: Some([1.0, 0.0]), up_m: 1.5 },
+            at: Location { offset: Some([1.0, 0.0]), up_m: 1.5, absolute: false },
             hold_s: 0.0,
         }),
     ];
@@ -435,6 +443,8 @@ fn the_fence_refuses_arming_and_disarms_on_the_floor() {
         fence: FenceConfig { radius_m: 1.0, margin_m: 0.5, ..fenced(FenceAction::Rtl).fence },
         ..Settings::default()
     };
+    // Home locked where it is (DO_SET_HOME), so arming 1.5 m away does not move the circle.
+    ap.set_home(HOME);
     pm.view.position[0] += 1.5;
     ap.arm(&pm.view, true, &tiny).unwrap();
     run_with(&mut ap, &mut pm, 0.05, &tiny);
@@ -504,4 +514,24 @@ fn the_min_altitude_fence_enables_on_the_climb_breaches_on_a_descent_and_rtl_lan
     let cleared = at("Fence breach cleared");
     let disabled = at("Min Alt fence auto-disabled");
     assert!(breached < cleared && cleared < disabled, "{said:?}");
+}
+
+#[test]
+fn arming_moves_home_unless_do_set_home_locked_it() {
+    let mut ap = Autopilot::new(HOME);
+    let mut pm = PointMass::new();
+    ap.set_mode(Mode::Guided, &pm.view, &[]).unwrap();
+    // Carried 2 m east and armed there: home follows, the origin stays (ArduCopter's arming).
+    pm.view.position[0] += 2.0;
+    ap.arm(&pm.view, false, &Settings::default()).unwrap();
+    assert_eq!(ap.home(), pm.view.position);
+    assert_eq!(ap.origin(), HOME);
+    ap.disarm(true).unwrap();
+    // Locked by DO_SET_HOME: arming elsewhere leaves it.
+    let locked = [HOME[0] - 1.0, HOME[1] + 1.0, HOME[2]];
+    ap.set_home(locked);
+    pm.view.position[1] += 3.0;
+    ap.arm(&pm.view, false, &Settings::default()).unwrap();
+    assert_eq!(ap.home(), locked);
+    assert_eq!(ap.origin(), HOME);
 }

@@ -127,12 +127,19 @@ pub enum LandedState {
     Landing,
 }
 
-/// State every mode reads and writes: home, what is held, the land detector's latch, and the
-/// events raised since they were last taken.
+/// State every mode reads and writes: the origin and home, what is held, the land detector's
+/// latch, and the events raised since they were last taken.
 #[derive(Debug, Clone)]
 pub(super) struct Core {
-    /// Home and local origin, world ENU, m.
+    /// The local origin (ArduPilot's EKF origin): the spawn on the floor, world ENU, m. The
+    /// LOCAL_NED frames and latitude/longitude are measured from it; it never moves.
+    pub origin: [f32; 3],
+    /// Home, world ENU, m: where RTL returns, what heights "above home" and the circle fence are
+    /// measured from. The origin at boot; arming moves it to where the vehicle arms unless
+    /// DO_SET_HOME has locked it, as in ArduCopter.
     pub home: [f32; 3],
+    /// DO_SET_HOME set home: arming leaves it where it is.
+    pub home_locked: bool,
     /// Position (and height) held in LOITER, BRAKE, POSHOLD, GUIDED without a target, and where
     /// a mission stopped.
     pub hold: [f32; 3],
@@ -144,9 +151,16 @@ pub(super) struct Core {
 }
 
 impl Core {
-    /// On the floor at `home`, nothing raised.
-    pub fn new(home: [f32; 3]) -> Self {
-        Self { home, hold: home, landed: true, events: Vec::new() }
+    /// On the floor at `origin`, which is also home, nothing raised.
+    pub fn new(origin: [f32; 3]) -> Self {
+        Self {
+            origin,
+            home: origin,
+            home_locked: false,
+            hold: origin,
+            landed: true,
+            events: Vec::new(),
+        }
     }
 
     /// Raises a status text.

@@ -8,7 +8,7 @@
 #![allow(deprecated)]
 
 use mavlink::dialects::ardupilotmega::{
-    MavCmd, MavModeFlag, MavResult, MavSeverity, SET_MODE_DATA,
+    HOME_POSITION_DATA, MavCmd, MavModeFlag, MavResult, MavSeverity, SET_MODE_DATA,
 };
 use num_traits::FromPrimitive;
 
@@ -17,6 +17,9 @@ use crate::mavlink::autopilot::Mode;
 use crate::mavlink::copter;
 use crate::mavlink::outbox::{Destination, Origin, Outbox, Payload};
 use crate::mavlink::raw::CommandRequest;
+
+/// HOME_POSITION's message id, broadcast after DO_SET_HOME.
+pub(crate) const HOME_POSITION_ID: u32 = <HOME_POSITION_DATA as mavlink::MessageData>::ID;
 
 /// COMPONENT_ARM_DISARM param2 that arms or disarms whatever the checks say (ArduPilot's).
 const FORCE_ARM_DISARM: f32 = 2989.0;
@@ -70,6 +73,7 @@ fn run(cx: &mut Context, command: MavCmd, cmd: &CommandRequest) -> MavResult {
         MAV_CMD_CONDITION_YAW => nav_command::condition_yaw(cx, cmd),
         MAV_CMD_DO_CHANGE_SPEED => nav_command::change_speed(cx, cmd),
         MAV_CMD_DO_REPOSITION => nav_command::reposition(cx, cmd),
+        MAV_CMD_DO_SET_HOME => nav_command::set_home(cx, cmd),
         MAV_CMD_NAV_LAND => fly_mode(cx, Mode::Land),
         MAV_CMD_NAV_RETURN_TO_LAUNCH => fly_mode(cx, Mode::Rtl),
         MAV_CMD_DO_SET_MODE => {
@@ -110,6 +114,7 @@ fn after_ack(cx: &mut Context, from: Origin, command: MavCmd, cmd: &CommandReque
             Followup::None
         }
         MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN => Followup::Reboot,
+        MAV_CMD_DO_SET_HOME => Followup::Broadcast(HOME_POSITION_ID),
         _ => Followup::None,
     }
 }

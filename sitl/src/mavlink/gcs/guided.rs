@@ -25,7 +25,7 @@ pub fn is_guided_item(item: &MissionItem) -> bool {
 
 fn fly(cx: &mut Context, target: &LocalTarget) {
     let pose = Pose { position: cx.view.position, yaw: cx.view.yaw };
-    let interpreted = interpret(target, pose, cx.autopilot.home());
+    let interpreted = interpret(target, pose, cx.autopilot.origin());
     cx.autopilot.guided_target(interpreted, &cx.view);
     cx.report();
 }
@@ -44,8 +44,8 @@ pub fn local_ned(cx: &mut Context, m: &SET_POSITION_TARGET_LOCAL_NED_DATA) {
     fly(cx, &target);
 }
 
-/// SET_POSITION_TARGET_GLOBAL_INT: a local target relative to home (lat/lon to metres, altitude
-/// to z); any global frame becomes LOCAL_NED, others stay as they are (and are refused).
+/// SET_POSITION_TARGET_GLOBAL_INT: a local target relative to the origin (lat/lon to metres,
+/// altitude to z); any global frame becomes LOCAL_NED, others stay as they are (and are refused).
 pub fn global_int(cx: &mut Context, m: &SET_POSITION_TARGET_GLOBAL_INT_DATA) {
     let frame = m.coordinate_frame as u8;
     let target = LocalTarget {
@@ -55,7 +55,7 @@ pub fn global_int(cx: &mut Context, m: &SET_POSITION_TARGET_GLOBAL_INT_DATA) {
             frame
         },
         type_mask: m.type_mask.bits(),
-        position: global_to_local_ned(&cx.geo, frame, m.lat_int, m.lon_int, m.alt),
+        position: global_to_local_ned(&cx.geo, home_up_m(cx), frame, m.lat_int, m.lon_int, m.alt),
         velocity: [m.vx, m.vy, m.vz],
         acceleration: [m.afx, m.afy, m.afz],
         yaw: m.yaw,
@@ -64,26 +64,33 @@ pub fn global_int(cx: &mut Context, m: &SET_POSITION_TARGET_GLOBAL_INT_DATA) {
     fly(cx, &target);
 }
 
-/// A global position (latitude/longitude ×1e7, altitude by `frame`: above home, or AMSL) as
-/// the local NED position relative to home that [`LocalTarget`] takes.
+/// Home's height above the origin, m (0 until DO_SET_HOME or arming elsewhere moves it).
+pub fn home_up_m(cx: &Context) -> f32 {
+    cx.autopilot.home()[2] - cx.autopilot.origin()[2]
+}
+
+/// A global position (latitude/longitude ×1e7, altitude by `frame`: above home, which is
+/// `home_up_m` above the origin, or AMSL) as the local NED position relative to the origin that
+/// [`LocalTarget`] takes.
 pub fn global_to_local_ned(
     geo: &GeoOrigin,
+    home_up_m: f32,
     frame: u8,
     lat_e7: i32,
     lon_e7: i32,
     alt: f32,
 ) -> [f32; 3] {
     let [east, north] = geo.to_local(lat_e7, lon_e7);
-    let up = if mav_frame::is_amsl(frame) { alt - geo.alt_amsl_m as f32 } else { alt };
+    let up = if mav_frame::is_amsl(frame) { alt - geo.alt_amsl_m as f32 } else { alt + home_up_m };
     [north, east, -up]
 }
 
 /// A GUIDED mission item: fly to its position (global frames) at its altitude, or (`current` 3,
 /// or a local frame) change altitude here.
 pub fn mission_item(cx: &mut Context, from: Origin, item: &MissionItem) {
-    let home = cx.autopilot.home();
+    let (home, origin) = (cx.autopilot.home(), cx.autopilot.origin());
     let z = if mav_frame::is_amsl(item.frame) {
-        home[2] + item.z - cx.geo.alt_amsl_m as f32
+        origin[2] + item.z - cx.geo.alt_amsl_m as f32
     } else {
         home[2] + item.z
     };
@@ -91,7 +98,7 @@ pub fn mission_item(cx: &mut Context, from: Origin, item: &MissionItem) {
         [cx.view.position[0], cx.view.position[1], z]
     } else {
         let [e, n] = cx.geo.to_local(item.x, item.y);
-        [home[0] + e, home[1] + n, z]
+        [origin[0] + e, origin[1] + n, z]
     };
     let target = if z.is_finite() {
         Ok(GuidedTarget::Position { position, yaw: YawTarget::Hold })

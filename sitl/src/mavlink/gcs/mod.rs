@@ -8,7 +8,7 @@
 //!   `handle_message`) and [`report`] (the autopilot's events as STATUSTEXT, MISSION_CURRENT …).
 //! - [`command`]: COMMAND_LONG/COMMAND_INT, one function per `MAV_CMD`, and SET_MODE;
 //!   [`nav_command`]: those that change how it flies now (DO_CHANGE_SPEED, CONDITION_YAW,
-//!   DO_REPOSITION).
+//!   DO_REPOSITION) and where it returns to (DO_SET_HOME).
 //! - [`param`]: PARAM_REQUEST_LIST, PARAM_REQUEST_READ, PARAM_SET.
 //! - [`mission`]: the MISSION_* protocol, into the mission store.
 //! - [`guided`]: SET_POSITION_TARGET_LOCAL_NED/GLOBAL_INT and guided mission items;
@@ -58,7 +58,7 @@ pub struct Context<'a> {
     pub autopilot: &'a mut Autopilot,
     /// The vehicle now.
     pub view: VehicleView,
-    /// Home's geodetic position.
+    /// The origin's geodetic position (home's at boot).
     pub geo: GeoOrigin,
     /// The parameter table.
     pub params: &'a mut Params,
@@ -89,6 +89,9 @@ pub enum Followup {
     /// Send the message with this id, built from the vehicle's state now, to the sender's link
     /// (REQUEST_MESSAGE and its kin, after their ACK).
     Send(u32),
+    /// The same to every link (HOME_POSITION after DO_SET_HOME, as ArduPilot's `set_home`
+    /// sends it).
+    Broadcast(u32),
     /// The parameter at this index was set (its PARAM_VALUE is queued): apply it to the
     /// simulator, send what is queued, then tell the fault injector (a SIM_LINK_CUT starts after
     /// the PARAM_VALUE that accepts it is out).

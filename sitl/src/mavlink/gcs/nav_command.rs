@@ -1,5 +1,5 @@
 //! The commands that change how the vehicle flies now, as ArduCopter's `GCS_MAVLINK_Copter`
-//! handles them: DO_CHANGE_SPEED, CONDITION_YAW and DO_REPOSITION. Each decodes its params into
+//! handles them: DO_CHANGE_SPEED, CONDITION_YAW, DO_REPOSITION and DO_SET_HOME. Each decodes its params into
 //! the autopilot's terms (m/s, a heading in rad ENU, a GUIDED position target) and refuses what
 //! it cannot use before anything changes.
 
@@ -9,7 +9,7 @@ use mavlink::dialects::ardupilotmega::{
 };
 use num_traits::FromPrimitive;
 
-use super::guided::global_to_local_ned;
+use super::guided::{global_to_local_ned, home_up_m};
 use super::position_target::{LocalTarget, Pose, interpret, mask};
 use super::{Context, status_text};
 use crate::mavlink::autopilot::Mode;
@@ -106,14 +106,14 @@ pub fn reposition(cx: &mut Context, cmd: &CommandRequest) -> MavResult {
     let target = LocalTarget {
         frame: MavFrame::MAV_FRAME_LOCAL_NED as u8,
         type_mask: mask::VELOCITY | mask::ACCELERATION | mask::YAW | mask::YAW_RATE,
-        position: global_to_local_ned(&cx.geo, frame, lat as i32, lon as i32, cmd.z),
+        position: global_to_local_ned(&cx.geo, home_up_m(cx), frame, lat as i32, lon as i32, cmd.z),
         velocity: [0.0; 3],
         acceleration: [0.0; 3],
         yaw: 0.0,
         yaw_rate: 0.0,
     };
     let pose = Pose { position: cx.view.position, yaw: cx.view.yaw };
-    let target = match interpret(&target, pose, cx.autopilot.home()) {
+    let target = match interpret(&target, pose, cx.autopilot.origin()) {
         Ok(t) => t,
         Err(reason) => {
             return refuse(cx, MavResult::MAV_RESULT_DENIED, &format!("Reposition: {reason}"));
@@ -133,11 +133,61 @@ pub fn reposition(cx: &mut Context, cmd: &CommandRequest) -> MavResult {
     }
 }
 
+/// The farthest DO_SET_HOME puts home from the origin, m: ArduPilot refuses a home over 50 km
+/// from the EKF origin (`AP_AHRS::set_home`, `far_from_EKF_origin`).
+pub const MAX_HOME_FROM_ORIGIN_M: f32 = 50_000.0;
+
+/// DO_SET_HOME (COMMAND_LONG or COMMAND_INT), as ArduPilot's `handle_command_do_set_home`:
+/// param1 1, or latitude and longitude both 0, puts home where the vehicle is; otherwise at
+/// x/y (a COMMAND_LONG's param5/param6 in degrees with param7 AMSL, as ArduPilot converts it; a
+/// COMMAND_INT's ×1e7 with z by its frame). Home is then locked: arming no longer moves it. RTL
+/// flies to it, heights above home and the circle fence are measured from it, mission item 0
+/// and HOME_POSITION (sent to every link after the ACK) report it; the LOCAL_NED frames and
+/// GPS_GLOBAL_ORIGIN keep the origin. DENIED for a frame without latitude/longitude, a position
+/// off the globe or a non-finite altitude; FAILED over 50 km from the origin.
+pub fn set_home(cx: &mut Context, cmd: &CommandRequest) -> MavResult {
+    let origin = cx.autopilot.origin();
+    let here = cmd.param(1) == 1.0 || (cmd.x == 0.0 && cmd.y == 0.0);
+    let home = if here {
+        cx.view.position
+    } else {
+        let (lat, lon, frame) = match cmd.frame {
+            Some(frame) => (cmd.x, cmd.y, frame),
+            None => (cmd.x * 1e7, cmd.y * 1e7, MavFrame::MAV_FRAME_GLOBAL as u8),
+        };
+        let text = if !mav_frame::is_global(frame) {
+            Some(format!("SetHome: frame {frame} has no latitude/longitude"))
+        } else if !(lat.abs() <= 90e7 && lon.abs() <= 180e7) {
+            Some(format!("SetHome: bad position {lat}, {lon}"))
+        } else if !cmd.z.is_finite() {
+            Some(format!("SetHome: bad altitude {}", cmd.z))
+        } else {
+            None
+        };
+        if let Some(text) = text {
+            return refuse(cx, MavResult::MAV_RESULT_DENIED, &text);
+        }
+        let [n, e, d] =
+            global_to_local_ned(&cx.geo, home_up_m(cx), frame, lat as i32, lon as i32, cmd.z);
+        [origin[0] + e, origin[1] + n, origin[2] - d]
+    };
+    let from_origin = [home[0] - origin[0], home[1] - origin[1], home[2] - origin[2]];
+    if from_origin[0].hypot(from_origin[1]) > MAX_HOME_FROM_ORIGIN_M {
+        return refuse(cx, MavResult::MAV_RESULT_FAILED, "SetHome: over 50 km from the origin");
+    }
+    cx.autopilot.set_home(home);
+    let (lat, lon, alt_mm) = cx.geo.to_geodetic(from_origin);
+    cx.missions.set_home(lat, lon, alt_mm as f32 / 1000.0);
+    MavResult::MAV_RESULT_ACCEPTED
+}
+
 #[cfg(test)]
 mod tests {
     use mavlink::dialects::ardupilotmega::MavCmd;
 
     use crate::mavlink::autopilot::{GuidedTarget, Mode, YawTarget};
+    use crate::mavlink::gcs::Followup;
+    use crate::mavlink::gcs::command::HOME_POSITION_ID;
     use crate::mavlink::gcs::harness::{HOME, Harness, text};
     use crate::mavlink::geo::GeoOrigin;
 
@@ -246,6 +296,87 @@ mod tests {
         let amsl = MavFrame::MAV_FRAME_GLOBAL;
         assert_eq!(reposition(&mut h, amsl, 0.0, lat_lon(1.0, 1.0), 585.5), ACCEPTED);
         assert!((guided_position(&h)[2] - (HOME[2] + 1.5)).abs() < 1e-3);
+    }
+
+    #[test]
+    fn set_home_here_moves_home_not_the_origin_and_broadcasts_home_position() {
+        let mut h = Harness::airborne();
+        let here = h.view.position;
+        let followup = h.command(MavCmd::MAV_CMD_DO_SET_HOME, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(h.acks(), [(179, ACCEPTED)]);
+        assert_eq!(followup, Followup::Broadcast(HOME_POSITION_ID));
+        assert_eq!(h.autopilot.home(), here);
+        assert_eq!(h.autopilot.origin(), HOME);
+        // Mission item 0 is the new home: its latitude/longitude and AMSL altitude.
+        let item = h.missions.items()[0];
+        let geo = GeoOrigin::default();
+        let [e, n] = geo.to_local(item.x, item.y);
+        assert!((e - (here[0] - HOME[0])).abs() < 0.02 && (n - (here[1] - HOME[1])).abs() < 0.02);
+        let up = item.z - geo.alt_amsl_m as f32;
+        assert!((up - (here[2] - HOME[2])).abs() < 1e-3, "{up}");
+    }
+
+    #[test]
+    fn set_home_takes_a_location_in_either_command_and_refuses_bad_ones() {
+        let mut h = Harness::airborne();
+        // COMMAND_INT, above the current home (GLOBAL_RELATIVE_ALT): 3 m east, 1 m south.
+        let xy = lat_lon(3.0, -1.0);
+        h.command_int(MavCmd::MAV_CMD_DO_SET_HOME, RELATIVE, [0.0; 4], xy, 0.0);
+        assert_eq!(h.acks(), [(179, ACCEPTED)]);
+        let home = h.autopilot.home();
+        assert!(
+            (home[0] - (HOME[0] + 3.0)).abs() < 0.05 && (home[1] - (HOME[1] - 1.0)).abs() < 0.05
+        );
+        assert!((home[2] - HOME[2]).abs() < 1e-4, "{home:?}");
+        // COMMAND_LONG: degrees in param5/6, AMSL in param7 (585.5 m: 1.5 m over the origin).
+        let g = GeoOrigin::default();
+        let (lat, lon) = ((g.lat_deg + 2.0 / 111_319.5) as f32, g.lon_deg as f32);
+        h.command(MavCmd::MAV_CMD_DO_SET_HOME, [0.0, 0.0, 0.0, 0.0, lat, lon, 585.5]);
+        assert_eq!(h.acks(), [(179, ACCEPTED)]);
+        let home = h.autopilot.home();
+        // f32 degrees carry about a metre at this latitude: the altitude is exact.
+        assert!(
+            (home[1] - (HOME[1] + 2.0)).abs() < 1.5 && (home[2] - (HOME[2] + 1.5)).abs() < 1e-3
+        );
+        let before = h.autopilot.home();
+        let body = MavFrame::MAV_FRAME_BODY_NED;
+        h.command_int(MavCmd::MAV_CMD_DO_SET_HOME, body, [0.0; 4], xy, 0.0);
+        assert_eq!(h.acks(), [(179, DENIED)], "no latitude/longitude");
+        h.command_int(MavCmd::MAV_CMD_DO_SET_HOME, RELATIVE, [0.0; 4], [910_000_000, 1], 0.0);
+        assert_eq!(h.acks(), [(179, DENIED)], "off the globe");
+        h.command_int(MavCmd::MAV_CMD_DO_SET_HOME, RELATIVE, [0.0; 4], xy, f32::NAN);
+        assert_eq!(h.acks(), [(179, DENIED)], "NaN altitude");
+        h.command(MavCmd::MAV_CMD_DO_SET_HOME, [0.0, 0.0, 0.0, 0.0, lat + 1.0, lon, 585.5]);
+        assert_eq!(h.acks(), [(179, FAILED)], "111 km from the origin");
+        assert_eq!(h.autopilot.home(), before, "a refusal changes nothing");
+    }
+
+    #[test]
+    fn after_set_home_rtl_flies_there_and_local_ned_keeps_the_origin() {
+        let mut h = Harness::airborne();
+        let xy = lat_lon(2.0, 2.0);
+        h.command_int(MavCmd::MAV_CMD_DO_SET_HOME, RELATIVE, [0.0; 4], xy, 0.0);
+        assert_eq!(h.acks(), [(179, ACCEPTED)]);
+        // A LOCAL_NED position is from the origin, not from the new home.
+        let target = LocalTarget {
+            frame: MavFrame::MAV_FRAME_LOCAL_NED as u8,
+            type_mask: mask::VELOCITY | mask::ACCELERATION | mask::YAW | mask::YAW_RATE,
+            position: [1.0, 1.0, -1.5],
+            velocity: [0.0; 3],
+            acceleration: [0.0; 3],
+            yaw: 0.0,
+            yaw_rate: 0.0,
+        };
+        let pose = Pose { position: h.view.position, yaw: h.view.yaw };
+        let GuidedTarget::Position { position, .. } =
+            interpret(&target, pose, h.autopilot.origin()).unwrap()
+        else {
+            panic!()
+        };
+        assert_eq!(position, [HOME[0] + 1.0, HOME[1] + 1.0, HOME[2] + 1.5]);
+        h.command(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, [0.0; 7]);
+        assert_eq!(h.acks(), [(20, ACCEPTED)]);
+        assert_eq!(h.autopilot.mode(), Mode::Rtl);
     }
 
     #[test]

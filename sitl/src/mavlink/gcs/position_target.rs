@@ -2,7 +2,7 @@
 //! handle_message_set_position_target_local_ned`): frame, type_mask, and what the vehicle is asked
 //! to do, turned into a world-frame [`GuidedTarget`].
 //!
-//! - Frames LOCAL_NED (1, relative to home), LOCAL_OFFSET_NED (7, position relative to the vehicle,
+//! - Frames LOCAL_NED (1, relative to the origin, ArduPilot's EKF origin), LOCAL_OFFSET_NED (7, position relative to the vehicle,
 //!   velocity in NED), BODY_NED (8) and BODY_OFFSET_NED (9) (both: position and velocity in the
 //!   vehicle's yaw-aligned frame, position relative to the vehicle; yaw relative to the heading).
 //!   Body vectors are rotated by the heading when the message arrives, as ArduPilot does.
@@ -106,9 +106,9 @@ fn body_frd_to_en(v: [f32; 2], yaw_enu: f32) -> [f32; 2] {
     [c * forward - s * left, s * forward + c * left]
 }
 
-/// Interprets a SET_POSITION_TARGET_LOCAL_NED against the vehicle's pose and home (the local
-/// origin, world ENU). `Err` says why it was refused.
-pub fn interpret(t: &LocalTarget, pose: Pose, home: [f32; 3]) -> Result<GuidedTarget, String> {
+/// Interprets a SET_POSITION_TARGET_LOCAL_NED against the vehicle's pose and the local origin
+/// (ArduPilot's EKF origin, world ENU). `Err` says why it was refused.
+pub fn interpret(t: &LocalTarget, pose: Pose, origin: [f32; 3]) -> Result<GuidedTarget, String> {
     use MavFrame::*;
     let frame = match mav_frame::of(t.frame) {
         Some(
@@ -151,7 +151,7 @@ pub fn interpret(t: &LocalTarget, pose: Pose, home: [f32; 3]) -> Result<GuidedTa
         check("position", &t.position, MAX_DISTANCE_M)?;
         let [n, e, d] = t.position;
         let position = match frame {
-            MAV_FRAME_LOCAL_NED => [home[0] + e, home[1] + n, home[2] - d],
+            MAV_FRAME_LOCAL_NED => [origin[0] + e, origin[1] + n, origin[2] - d],
             MAV_FRAME_LOCAL_OFFSET_NED => {
                 [pose.position[0] + e, pose.position[1] + n, pose.position[2] - d]
             }
