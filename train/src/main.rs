@@ -190,7 +190,18 @@ fn timing_of(v: &[f32]) -> Result<Timing, String> {
     })
 }
 
+/// Lets a closed pipe end the process, as it ends other Unix tools (`train eval … | head`): Rust
+/// starts with SIGPIPE ignored, so the next print would panic with "Broken pipe" instead.
+fn end_on_broken_pipe() {
+    #[cfg(unix)]
+    // SAFETY: called first thing in `main`, before any thread starts; SIG_DFL is a valid action.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    end_on_broken_pipe();
     let matches = Cli::command().get_matches();
     let cli = match Cli::from_arg_matches(&matches) {
         Ok(cli) => cli,
