@@ -21,7 +21,7 @@ use sitl::map::families::{Family, family_room};
 use sitl::map::generate::{RoomConfig, random_room};
 use sitl::sensors::InvalidPixels;
 use sitl::sim::{Collision, SimConfig, Simulator};
-use sitl::vehicle::{HorizontalSetpoint, Setpoint};
+use sitl::vehicle::{HorizontalSetpoint, Setpoint, turn_accel};
 use sitl::world::World;
 
 /// What one step returned.
@@ -291,8 +291,7 @@ impl NavEnv {
             let (sin, cos) = self.sim.heading().sin_cos();
             let velocity = [a.forward_mps * cos, a.forward_mps * sin];
             setpoint.horizontal = if self.task.guided_accel_feedforward {
-                // ω × v for a counter-clockwise yaw rate ω: ω·v turned 90° to the left.
-                let accel = [-a.yaw_rate_rps * velocity[1], a.yaw_rate_rps * velocity[0]];
+                let accel = turn_accel(velocity, a.yaw_rate_rps);
                 self.velocity_accel = Some((velocity, accel, self.sim.time_s()));
                 HorizontalSetpoint::velocity_accel(velocity, accel, 0.0)
             } else {

@@ -13,7 +13,7 @@ use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use super::frame::{FrameParams, GRAVITY_MPS2};
 use super::gains::ControllerGains;
 use super::mixer::mix;
-use super::setpoint::{HorizontalSetpoint, Setpoint, VerticalSetpoint, YawSetpoint};
+use super::setpoint::{HorizontalSetpoint, Setpoint, VerticalSetpoint, YawSetpoint, turn_accel};
 use super::state::VehicleState;
 use depthnav_contract::frames::wrap_pi;
 
@@ -183,7 +183,8 @@ impl Controller {
                 );
                 let velocity = cap_norm(world, max_speed);
                 // A body-frame velocity turns with the vehicle: feed forward its centripetal term.
-                (velocity, Vector2::new(-velocity.y, velocity.x) * yaw_rate)
+                let [east_mps2, north_mps2] = turn_accel([velocity.x, velocity.y], yaw_rate);
+                (velocity, Vector2::new(east_mps2, north_mps2))
             }
             HorizontalSetpoint::World { east_mps, north_mps } => {
                 (cap_norm(Vector2::new(east_mps, north_mps), max_speed), Vector2::zeros())

@@ -21,5 +21,5 @@ pub use frame::{FrameParams, GRAVITY_MPS2, MOTOR_YAW_SIGN};
 pub use gains::ControllerGains;
 pub use land_detector::LandDetector;
 pub use quadrotor::Quadrotor;
-pub use setpoint::{HorizontalSetpoint, Setpoint, VerticalSetpoint, YawSetpoint};
+pub use setpoint::{HorizontalSetpoint, Setpoint, VerticalSetpoint, YawSetpoint, turn_accel};
 pub use state::VehicleState;

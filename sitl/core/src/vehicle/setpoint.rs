@@ -57,6 +57,14 @@ impl HorizontalSetpoint {
     }
 }
 
+/// The centripetal acceleration `ω × v` of a horizontal velocity (world `[east, north]`, m/s)
+/// turning counter-clockwise at `yaw_rate` rad/s: the velocity turned 90° left, times ω. What a
+/// velocity that turns with the vehicle needs fed forward: in the controller's body-frame
+/// setpoints and in the acceleration a GUIDED setpoint carries.
+pub fn turn_accel(velocity: [f32; 2], yaw_rate: f32) -> [f32; 2] {
+    [-velocity[1] * yaw_rate, velocity[0] * yaw_rate]
+}
+
 /// Vertical motion demanded of the vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum VerticalSetpoint {
