@@ -2,7 +2,7 @@
 
     .venv/bin/python scripts/eval_mavlink.py --maps maps/map_a.toml,maps/map_b.toml,maps/map_c.toml \\
         --trials 20 --seed 8 [--model models/d3qn.onnx] [--max-steps 500] [--speedup 4] [--jobs 2] \\
-        [--out runs/eval-mavlink] [--map-yaw]
+        [--out runs/eval-mavlink] [--map-yaw] [--shard I/N]
 
 Each trial is a fresh `sitl --seed S --random-yaw` (S = seed × 1000 + trial index, so every map gets the
 same headings, as in `train eval`) and a fresh `companion --max-steps N` on free ports; a ground station
@@ -20,6 +20,9 @@ captured before the collision, which the SITL's trajectory CSV times). A trial t
 Writes OUT/eval.json (the schema of `train eval`'s, plus `"path": "mavlink"` and per-trial extras),
 OUT/table.md, OUT/<map>.csv (every trial's trajectory, `trial,time_s,x,y,z,yaw,collided` from the SITL's
 own log) and OUT/<map>.png (`sitl render-map`); each trial's logs stay in OUT/<map>/trial-NNN/.
+`--shard I/N` flies only the trials whose number, map-major (map k, trial t → k × trials + t), is I
+modulo N, as `train eval --shard` does; the shards' folders join with `train eval-merge OUT DIR...`
+into the whole evaluation's eval.json (each trial's extras kept), so N machines can fly one sweep.
 Binaries: $SITL_BIN / $COMPANION_BIN, else the release builds in $CARGO_TARGET_DIR (default
 ~/.cache/depthnav-target). Ctrl-C stops every child process.
 """
@@ -91,6 +94,24 @@ def map_info(path: Path) -> tuple[str, float]:
     with open(path, "rb") as f:
         m = tomllib.load(f)
     return m.get("name", path.stem), float(m.get("spawn", {}).get("altitude", 1.5))
+
+
+def map_yaw_deg(path: Path) -> float | None:
+    """The map's own start heading (`yaw_deg`), as `train eval` reports it."""
+    with open(path, "rb") as f:
+        yaw = tomllib.load(f).get("spawn", {}).get("yaw_deg")
+    return None if yaw is None else float(yaw)
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """`I/N` (0-based I < N), as `train eval --shard` takes it."""
+    try:
+        i, n = (int(x) for x in text.split("/"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--shard takes I/N, shard I (0-based) of N: {text!r}") from None
+    if n < 1 or not 0 <= i < n:
+        raise argparse.ArgumentTypeError(f"--shard {text}: needs 0 <= I < N")
+    return i, n
 
 
 def sitl_trajectory(trial_dir: Path) -> list[dict]:
@@ -177,6 +198,7 @@ def fly_trial(spec: TrialSpec, args, bins) -> dict:
     yaw0 = track[0]["yaw"] if track else None
     return {
         # train eval's Trial fields
+        "index": spec.index,
         "heading_rad": math.radians(heading_deg) if heading_deg is not None else None,
         "steps": steps,
         "complete": complete,
@@ -219,6 +241,7 @@ def run_with_retries(spec: TrialSpec, args, bins) -> dict:
 
 
 def summarise(name: str, path: Path, trials: list[dict]) -> dict:
+    """`train eval`'s MapResult of these trials (mean_return: none, as no trial has a return)."""
     n = max(len(trials), 1)
     total_steps = sum(t["steps"] for t in trials)
     fast_steps = sum(t["fast_share"] * t["steps"] for t in trials)
@@ -231,6 +254,8 @@ def summarise(name: str, path: Path, trials: list[dict]) -> dict:
         "mean_distance_m": sum(t["distance_m"] for t in trials) / n,
         "collisions": sum(1 for t in trials if t.get("collision")),
         "fast_share": fast_steps / max(total_steps, 1),
+        "map_yaw_deg": map_yaw_deg(path),
+        "mean_return": None,
         "trials": [{k: v for k, v in t.items() if not k.startswith("_")} for t in trials],
     }
 
@@ -300,6 +325,9 @@ def main() -> int:
     p.add_argument("--map-yaw", action="store_true",
                    help="start at a map's yaw_deg where it has one (default: a drawn heading on every map, "
                         "as train eval)")
+    p.add_argument("--shard", type=parse_shard, metavar="I/N",
+                   help="fly only shard I of N (0-based) of the trials, as train eval --shard; join the "
+                        "shards with train eval-merge")
     args = p.parse_args()
     maps = [Path(m) for m in args.maps.split(",") if m]
     if not args.model.exists():
@@ -312,6 +340,8 @@ def main() -> int:
     for mi, m in enumerate(maps):
         name, altitude = map_info(m)
         for i in range(args.trials):
+            if args.shard and (mi * args.trials + i) % args.shard[1] != args.shard[0]:
+                continue
             specs.append(TrialSpec(mi, m, name, altitude, i, args.seed * 1000 + i,
                                    args.out / name / f"trial-{i:03d}"))
 
@@ -320,7 +350,8 @@ def main() -> int:
 
     signal.signal(signal.SIGTERM, on_term)
     started = time.monotonic()
-    print(f"eval_mavlink: {len(specs)} trials ({args.trials} per map on {len(maps)} maps), {args.max_steps} steps, "
+    of = f" (shard {args.shard[0]}/{args.shard[1]})" if args.shard else ""
+    print(f"eval_mavlink: {len(specs)} trials{of} ({args.trials} per map on {len(maps)} maps), {args.max_steps} steps, "
           f"speed-up {args.speedup:g}, {args.jobs} at once; {bins[0]}, {bins[1]}", flush=True)
     results: dict[int, dict] = {}
     futures: dict = {}
@@ -355,7 +386,7 @@ def main() -> int:
     map_results = []
     for mi, m in enumerate(maps):
         trials = [results[k] for k, s in enumerate(specs) if s.map_index == mi]
-        r = summarise(specs[mi * args.trials].map_name, m, trials)
+        r = summarise(map_info(m)[0], m, trials)
         csv_path = args.out / f"{r['name']}.csv"
         write_trajectories(csv_path, trials)
         png = args.out / f"{r['name']}.png"
@@ -371,6 +402,9 @@ def main() -> int:
         "seed": args.seed,
         "max_steps": args.max_steps,
         "invalid_pixels": "none (the SITL's camera, SIM_DEPTH_* faults off)",
+        # What train eval emulates with --timing and --guided-velocity, here the real thing.
+        "timing": "the processes' own (sitl + companion over MAVLink)",
+        "guided_velocity": "the SITL's GUIDED",
         "wall_s": wall_s,
         "path": "mavlink",
         "speedup": args.speedup,
@@ -378,6 +412,8 @@ def main() -> int:
         "heading": "map yaw_deg" if args.map_yaw else "drawn from the sitl seed on every map",
         "maps": map_results,
     }
+    if args.shard:
+        doc["shard"] = {"index": args.shard[0], "count": args.shard[1]}
     (args.out / "eval.json").write_text(json.dumps(doc, indent=2))
     (args.out / "table.md").write_text(text)
     errors = sum(1 for r in results.values() if r.get("error"))

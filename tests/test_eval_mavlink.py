@@ -139,3 +139,45 @@ def test_two_trials_through_mavlink(binaries, tmp_path):
     assert {r["trial"] for r in rows} == {"0", "1"}
     assert (out / "map_a.png").stat().st_size > 10_000
     assert (out / "table.md").read_text().startswith("| Environment")
+
+
+def test_two_shards_merge_with_train_eval_merge(binaries, tmp_path):
+    """`--shard 0/2` and `--shard 1/2` of a 2-trial run fly one trial each (at once), and `train
+    eval-merge` joins them into the whole run's eval.json, the per-trial extras kept; one shard
+    alone is refused."""
+    sitl_bin, companion_bin = binaries
+    train_bin = fly.cargo_binary("train", "train")
+    env = dict(os.environ, SITL_BIN=str(sitl_bin), COMPANION_BIN=str(companion_bin))
+    steps = "30"
+
+    def shard(i: int) -> subprocess.Popen:
+        return subprocess.Popen(
+            [sys.executable, str(ROOT / "scripts/eval_mavlink.py"), "--maps", str(ROOT / "maps/map_a.toml"),
+             "--trials", "2", "--max-steps", steps, "--speedup", "4", "--jobs", "1", "--seed", "3",
+             "--model", str(MODEL), "--out", str(tmp_path / f"shard-{i}"), "--shard", f"{i}/2"],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
+        )
+
+    procs = [shard(0), shard(1)]
+    for i, p in enumerate(procs):
+        out, _ = p.communicate(timeout=150)
+        assert p.returncode == 0, out[-2000:]
+        doc = json.loads((tmp_path / f"shard-{i}" / "eval.json").read_text())
+        assert doc["shard"] == {"index": i, "count": 2}
+        assert [t["index"] for t in doc["maps"][0]["trials"]] == [i]
+
+    merged = tmp_path / "merged"
+    shards = [str(tmp_path / "shard-1"), str(tmp_path / "shard-0")]
+    done = subprocess.run([str(train_bin), "eval-merge", "--out", str(merged), *shards],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    doc = json.loads((merged / "eval.json").read_text())
+    assert "shard" not in doc and doc["path"] == "mavlink" and doc["trials"] == 2
+    (result,) = doc["maps"]
+    assert result["total"] == 2 and result["complete"] == sum(t["complete"] for t in result["trials"])
+    assert [t["index"] for t in result["trials"]] == [0, 1]
+    assert [t["sitl_seed"] for t in result["trials"]] == [3000, 3001], "the SITL's seeds, kept"
+    assert result["mean_return"] is None and result["map_yaw_deg"] == 45.0
+    lonely = subprocess.run([str(train_bin), "eval-merge", "--out", str(tmp_path / "lonely"), shards[0]],
+                            capture_output=True, text=True, timeout=60)
+    assert lonely.returncode != 0 and "missing" in lonely.stderr, lonely.stderr

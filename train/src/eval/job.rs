@@ -97,6 +97,7 @@ pub fn run(
         wall_s_note: None,
         shard,
         maps: results,
+        extra: Default::default(),
     };
     let table = shard::write(&report, out)?;
     println!("\n{table}");

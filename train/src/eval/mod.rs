@@ -41,11 +41,16 @@ pub struct Trial {
     pub collision: Option<String>,
     /// Share of steps at the fast speed.
     pub fast_share: f32,
-    /// Sum of the paper's rewards.
-    pub return_: f32,
+    /// Sum of the paper's rewards; `None` where the path cannot score it (the MAVLink evaluation:
+    /// the reward needs the trainer's lidar and clearance).
+    pub return_: Option<f32>,
     /// Horizontal path `[x, y]`, m (not in the JSON: drawn in the map's PNG).
     #[serde(skip)]
     pub path: Vec<[f32; 2]>,
+    /// What another path records of a trial beside these fields (`scripts/eval_mavlink.py`: the
+    /// SITL's seed, the logs' folder, the decision times), kept as it is through a merge.
+    #[serde(flatten)]
+    pub extra: serde_json::Map<String, serde_json::Value>,
 }
 
 /// All trials on one map, and their summary.
@@ -71,8 +76,8 @@ pub struct MapResult {
     /// trial draws its heading.
     pub map_yaw_deg: Option<f32>,
     /// Mean return per trial under the paper's reward: what a policy earns by flying fast and
-    /// straight, which a rule that survives by circling does not.
-    pub mean_return: f32,
+    /// straight, which a rule that survives by circling does not; `None` when a trial has none.
+    pub mean_return: Option<f32>,
     /// Every trial.
     pub trials: Vec<Trial>,
 }
@@ -225,8 +230,9 @@ pub fn fly_trials(
             distance_m: s.distance_m,
             collision: s.collision.clone(),
             fast_share: s.fast_steps as f32 / s.steps.max(1) as f32,
-            return_: s.return_,
+            return_: Some(s.return_),
             path: env.trajectory().map(<[_]>::to_vec).unwrap_or_default(),
+            extra: Default::default(),
         });
     }
     Ok(MapResult::summarise(
@@ -259,7 +265,7 @@ impl MapResult {
             collisions: trials.iter().filter(|t| t.collision.is_some()).count(),
             fast_share: fast_steps / total_steps.max(1) as f32,
             map_yaw_deg,
-            mean_return: trials.iter().map(|t| t.return_).sum::<f32>() / n,
+            mean_return: trials.iter().map(|t| t.return_).sum::<Option<f32>>().map(|sum| sum / n),
             trials,
         }
     }
@@ -325,7 +331,13 @@ pub fn table(results: &[MapResult]) -> String {
             "Steps at 0.8 m/s".into(),
             results.iter().map(|r| format!("{:.0}%", 100.0 * r.fast_share)).collect(),
         ),
-        ("Mean return".into(), results.iter().map(|r| format!("{:.0}", r.mean_return)).collect()),
+        (
+            "Mean return".into(),
+            results
+                .iter()
+                .map(|r| r.mean_return.map_or("—".into(), |m| format!("{m:.0}")))
+                .collect(),
+        ),
     ];
     let label_w = rows.iter().map(|r| r.0.len()).max().unwrap_or(0);
     let col_w: Vec<usize> = (0..results.len())

@@ -85,6 +85,10 @@ pub struct Report {
     pub shard: Option<Shard>,
     /// One result per map, in `--maps` order (a shard's: its trials only).
     pub maps: Vec<MapResult>,
+    /// What another path says of its run beside these fields (`scripts/eval_mavlink.py`:
+    /// `"path": "mavlink"`, the speed-up, the jobs), kept through a merge.
+    #[serde(flatten)]
+    pub extra: serde_json::Map<String, serde_json::Value>,
 }
 
 /// Writes `report` as `eval.json` and its table as `table.md` into `out`; returns the table.
@@ -174,7 +178,7 @@ pub fn merge(shards: Vec<(PathBuf, Report)>) -> Result<Report, String> {
 }
 
 /// What the shards of one evaluation must agree on, as text.
-fn agreed(r: &Report) -> [(&'static str, String); 8] {
+fn agreed(r: &Report) -> [(&'static str, String); 9] {
     let maps: Vec<_> = r.maps.iter().map(|m| m.file.display().to_string()).collect();
     [
         ("the model", r.model.clone()),
@@ -185,6 +189,7 @@ fn agreed(r: &Report) -> [(&'static str, String); 8] {
         ("timing", r.timing.clone()),
         ("guided_velocity", r.guided_velocity.clone()),
         ("the maps", maps.join(",")),
+        ("the path", r.extra.get("path").map_or("in-process".into(), |p| p.to_string())),
     ]
 }
 
