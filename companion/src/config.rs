@@ -485,7 +485,8 @@ mod tests {
 
     #[test]
     fn the_deploy_config_is_valid() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/companion.toml");
+        let path = Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+            .join("../deploy/companion.toml");
         let s = Args::from_file(&path).unwrap().resolve().unwrap();
         assert_eq!(s.mavlink, LinkAddress::Serial { path: "/dev/serial0".into(), baud: 921_600 });
         assert_eq!(s.obstacle_distance_period, Some(Duration::from_millis(100)));

@@ -569,7 +569,8 @@ mod tests {
     fn frames_written_by_the_python_encoder_decode() {
         // scripts/depthwire.py wrote these (fuzz/make_seeds.py): the two encoders agree.
         let seeds =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/seeds/depth_wire");
+            std::path::Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+                .join("../fuzz/seeds/depth_wire");
         let mm = std::fs::read(seeds.join("frame_v2_mm_camera_2.bin")).unwrap();
         let (f, used) = DepthFrame::decode(&mm).unwrap();
         assert_eq!(used, mm.len());

@@ -73,7 +73,9 @@ fn mutate(rng: &mut Rng, input: &[u8], other: &[u8]) -> Vec<u8> {
 }
 
 fn seeds(target: &str) -> Vec<Vec<u8>> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/seeds").join(target);
+    let dir = Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+        .join("../fuzz/seeds")
+        .join(target);
     let mut files: Vec<PathBuf> =
         std::fs::read_dir(&dir).expect("a seed folder").flatten().map(|e| e.path()).collect();
     files.sort();

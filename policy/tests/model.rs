@@ -16,7 +16,8 @@ use depthnav_policy::{ModelError, QNetwork};
 fn fixtures() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let root =
+            Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo")).join("..");
         let python = root.join(".venv/bin/python");
         assert!(python.exists(), "{} missing: run `bash scripts/bootstrap.sh`", python.display());
         let dir =
@@ -105,7 +106,7 @@ fn missing_and_corrupt_files_are_refused_naming_the_file() {
 
     // The input the onnx_model fuzz target found: a graph output nothing produces (tract-onnx
     // 0.23 panics on it); refused before tract sees it.
-    let seed = Path::new(env!("CARGO_MANIFEST_DIR"))
+    let seed = Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
         .join("../fuzz/seeds/onnx_model/crash-graph-output-names-no-outlet.onnx");
     let err = QNetwork::load(&seed, &ObservationSpec::DEFAULT).expect_err("must refuse it");
     assert!(matches!(err, ModelError::Unreadable { .. }), "{err}");

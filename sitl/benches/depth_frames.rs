@@ -19,7 +19,8 @@ fn main() {
         .position(|a| a == "--rounds")
         .and_then(|i| args.get(i + 1)?.parse().ok())
         .unwrap_or(5usize);
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../maps/map_c.toml");
+    let path = Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+        .join("../maps/map_c.toml");
     let world = World::load(&path).unwrap_or_else(|e| panic!("{e}"));
     let a = world.map().arena;
     let poses: Vec<([f32; 3], f32)> = (0..1000)

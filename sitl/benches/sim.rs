@@ -16,7 +16,8 @@ use sitl::vehicle::Setpoint;
 use sitl::world::World;
 
 fn training_world() -> Arc<World> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../maps/train.toml");
+    let path = Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+        .join("../maps/train.toml");
     Arc::new(World::load(&path).unwrap_or_else(|e| panic!("{e}")))
 }
 

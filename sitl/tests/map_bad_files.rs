@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use sitl::map::{Map, MapErrorKind};
 
 fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/bad_maps").join(name)
+    Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+        .join("tests/fixtures/bad_maps")
+        .join(name)
 }
 
 /// Loads `name`, expects an error at `line:column` (or the whole file when `None`) with exactly

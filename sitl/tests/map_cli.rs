@@ -7,7 +7,7 @@ use std::process::Command;
 const BIN: &str = env!("CARGO_BIN_EXE_sitl");
 
 fn manifest(rel: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
+    Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo")).join(rel)
 }
 
 #[test]

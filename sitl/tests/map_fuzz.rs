@@ -8,7 +8,8 @@ use rand_chacha::ChaCha8Rng;
 use sitl::map::Map;
 
 fn train_map() -> Vec<u8> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../maps/train.toml");
+    let path = Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+        .join("../maps/train.toml");
     std::fs::read(&path).expect("maps/train.toml")
 }
 

@@ -14,7 +14,9 @@ const MAPS: [&str; 4] = ["train", "map_a", "map_b", "map_c"];
 const SPAWN_FREE_RADIUS: f32 = rules::MIN_SPAWN_CLEARANCE_M;
 
 fn map_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../maps").join(format!("{name}.toml"))
+    Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+        .join("../maps")
+        .join(format!("{name}.toml"))
 }
 
 fn load(name: &str) -> Map {

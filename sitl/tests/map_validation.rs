@@ -12,7 +12,8 @@ use sitl::map::{Map, rules};
 const PER_FAMILY: usize = 8;
 
 fn suite_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../maps/validation")
+    Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+        .join("../maps/validation")
 }
 
 /// Every room of `family`: loads, is named after its file, and follows the rules.

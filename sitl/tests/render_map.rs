@@ -57,7 +57,11 @@ fn csv_round_trip_and_png() {
     let p = point(3, 17);
     assert_eq!(trajectories[1].points[17], [p.x, p.y]);
 
-    let map = Map::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../maps/map_a.toml")).unwrap();
+    let map = Map::load(
+        &Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+            .join("../maps/map_a.toml"),
+    )
+    .unwrap();
     let png_path = dir.join("map_a.png");
     render_map(&map, &trajectories, &png_path).unwrap();
 

@@ -430,7 +430,9 @@ mod tests {
 
     #[test]
     fn shipped_configs_parse_and_validate() {
-        let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs"));
+        let dir =
+            std::path::Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+                .join("configs");
         let mut n = 0;
         for entry in std::fs::read_dir(dir).expect("train/configs") {
             let path = entry.expect("entry").path();

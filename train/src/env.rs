@@ -506,7 +506,10 @@ mod tests {
     #[test]
     fn random_rooms_replace_the_map_for_an_episode_and_the_map_comes_back() {
         use rand::SeedableRng;
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/train.toml");
+        let path = &format!(
+            "{}/../maps/train.toml",
+            std::env::var("CARGO_MANIFEST_DIR").expect("run by cargo")
+        );
         let home = Arc::new(World::load(std::path::Path::new(path)).expect("training map"));
         let spec = ObservationSpec::DEFAULT;
         let mut obs = vec![0.0; spec.observation_len()];
@@ -531,7 +534,10 @@ mod tests {
 
     #[test]
     fn randomised_timing_ages_the_frame_and_delays_the_setpoint_within_a_step() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/train.toml");
+        let path = &format!(
+            "{}/../maps/train.toml",
+            std::env::var("CARGO_MANIFEST_DIR").expect("run by cargo")
+        );
         let world = Arc::new(load_world(Path::new(path)).expect("train map"));
         let spec = ObservationSpec::DEFAULT;
         let fly = |timing: Timing| {
@@ -569,7 +575,10 @@ mod tests {
 
     #[test]
     fn guided_velocity_holds_the_world_frame_and_lags_the_heading_in_a_turn() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/train.toml");
+        let path = &format!(
+            "{}/../maps/train.toml",
+            std::env::var("CARGO_MANIFEST_DIR").expect("run by cargo")
+        );
         let world = Arc::new(load_world(Path::new(path)).expect("train map"));
         let spec = ObservationSpec::DEFAULT;
         // Course minus heading after 1 s of 0.8 m/s turning left at 0.5 rad/s (action 0), rad.
@@ -608,7 +617,10 @@ mod tests {
     #[test]
     fn the_clean_twin_is_the_observation_without_invalid_pixels() {
         use rand::SeedableRng;
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/train.toml");
+        let path = &format!(
+            "{}/../maps/train.toml",
+            std::env::var("CARGO_MANIFEST_DIR").expect("run by cargo")
+        );
         let world = Arc::new(load_world(Path::new(path)).expect("train map"));
         let spec = ObservationSpec::DEFAULT;
         let damaged = TaskConfig {
@@ -678,7 +690,10 @@ mod tests {
     #[test]
     fn family_rooms_come_from_every_layout_family_and_load_by_name() {
         use rand::SeedableRng;
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/train.toml");
+        let path = &format!(
+            "{}/../maps/train.toml",
+            std::env::var("CARGO_MANIFEST_DIR").expect("run by cargo")
+        );
         let home = Arc::new(World::load(std::path::Path::new(path)).expect("training map"));
         let spec = ObservationSpec::DEFAULT;
         let mut obs = vec![0.0; spec.observation_len()];

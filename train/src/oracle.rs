@@ -321,7 +321,10 @@ mod tests {
     use sitl::vehicle::Setpoint;
 
     fn map_a() -> Arc<World> {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/map_a.toml");
+        let path = &format!(
+            "{}/../maps/map_a.toml",
+            std::env::var("CARGO_MANIFEST_DIR").expect("run by cargo")
+        );
         Arc::new(World::load(std::path::Path::new(path)).expect("map a"))
     }
 

@@ -8,7 +8,10 @@ fn a_closed_stdout_ends_train_eval_without_a_panic() {
     use std::process::{Command, Stdio};
 
     let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("broken_pipe");
-    let map = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/map_a.toml");
+    let map = &format!(
+        "{}/../maps/map_a.toml",
+        std::env::var("CARGO_MANIFEST_DIR").expect("run by cargo")
+    );
     let mut child = Command::new(env!("CARGO_BIN_EXE_train"))
         .args(["eval", "--policy", "reactive", "--maps", map, "--trials", "1", "--max-steps", "5"])
         .arg("--out")

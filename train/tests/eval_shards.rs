@@ -9,7 +9,7 @@ use serde_json::Value;
 const TRAIN: &str = env!("CARGO_BIN_EXE_train");
 
 fn maps() -> String {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps");
+    let dir = &format!("{}/../maps", std::env::var("CARGO_MANIFEST_DIR").expect("run by cargo"));
     format!("{dir}/map_a.toml,{dir}/map_b.toml")
 }
 

@@ -14,7 +14,9 @@ use train::task::TaskConfig;
 use train::{checkpoint, d3qn, eval, onnx};
 
 fn map(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../maps").join(name)
+    PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+        .join("../maps")
+        .join(name)
 }
 
 #[test]

@@ -179,8 +179,8 @@ mod tests {
     #[test]
     fn shipped_maps_read_back_equal() {
         for name in ["train", "map_a", "map_b", "map_c"] {
-            let path =
-                Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../maps/{name}.toml"));
+            let path = Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+                .join(format!("../../maps/{name}.toml"));
             let map = Map::load(&path).unwrap();
             assert_eq!(round_trip(&map), without_lines(&map), "{name}");
         }
@@ -250,7 +250,10 @@ mod tests {
 
     #[test]
     fn defaults_are_left_out() {
-        let map = Map::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../maps/map_a.toml"));
+        let map = Map::load(
+            &Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+                .join("../../maps/map_a.toml"),
+        );
         let text = map.unwrap().to_toml();
         assert!(text.starts_with("name = \"map_a\"\n\n[arena]\nsize = [18.0, 18.0]\n"), "{text}");
         assert!(text.contains("yaw_deg = "), "map a has a fixed start heading");

@@ -273,7 +273,9 @@ mod tests {
     /// grazes an edge exactly (at most 1 in 10,000 pixels).
     #[test]
     fn rows_in_runs_draw_what_pixel_by_pixel_tests_draw() {
-        let maps = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../maps");
+        let maps =
+            std::path::Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+                .join("../../maps");
         let names = [
             "train",
             "map_a",

@@ -255,7 +255,9 @@ mod tests {
     /// 64-wide 90° camera meets the same prisms at the same distances as testing them all.
     #[test]
     fn selecting_prisms_by_column_changes_no_interval() {
-        let maps = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../maps");
+        let maps =
+            std::path::Path::new(&std::env::var_os("CARGO_MANIFEST_DIR").expect("run by cargo"))
+                .join("../../maps");
         let mut rng = ChaCha8Rng::seed_from_u64(14);
         let (width, focal) = (64usize, 32.0f32);
         for name in ["train", "map_a", "map_b", "map_c"] {
