@@ -176,9 +176,17 @@ pub fn set_home(cx: &mut Context, cmd: &CommandRequest) -> MavResult {
         return refuse(cx, MavResult::MAV_RESULT_FAILED, "SetHome: over 50 km from the origin");
     }
     cx.autopilot.set_home(home);
+    home_item_follows(cx);
+    MavResult::MAV_RESULT_ACCEPTED
+}
+
+/// Mission item 0 is home, wherever DO_SET_HOME or arming put it (ArduPilot's mission reads
+/// item 0 from the vehicle's home).
+pub fn home_item_follows(cx: &mut Context) {
+    let (home, origin) = (cx.autopilot.home(), cx.autopilot.origin());
+    let from_origin = [home[0] - origin[0], home[1] - origin[1], home[2] - origin[2]];
     let (lat, lon, alt_mm) = cx.geo.to_geodetic(from_origin);
     cx.missions.set_home(lat, lon, alt_mm as f32 / 1000.0);
-    MavResult::MAV_RESULT_ACCEPTED
 }
 
 #[cfg(test)]
@@ -314,6 +322,19 @@ mod tests {
         assert!((e - (here[0] - HOME[0])).abs() < 0.02 && (n - (here[1] - HOME[1])).abs() < 0.02);
         let up = item.z - geo.alt_amsl_m as f32;
         assert!((up - (here[2] - HOME[2])).abs() < 1e-3, "{up}");
+    }
+
+    #[test]
+    fn arming_elsewhere_moves_home_and_mission_item_0_with_it() {
+        let mut h = Harness::new();
+        h.command(MavCmd::MAV_CMD_DO_SET_MODE, [1.0, 4.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        h.view.position[0] += 2.0;
+        h.command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(h.acks().last(), Some(&(400, ACCEPTED)));
+        assert_eq!(h.autopilot.home(), h.view.position);
+        let item = h.missions.items()[0];
+        let [e, _] = GeoOrigin::default().to_local(item.x, item.y);
+        assert!((e - 2.0).abs() < 0.02, "item 0 is {e} m east of the origin");
     }
 
     #[test]
