@@ -36,6 +36,8 @@ KEY = hashlib.sha256(PASSPHRASE.encode("ascii")).digest()  # what MAVProxy's `si
 WRONG_KEY = hashlib.sha256(b"not-the-key").digest()
 STABILIZE, GUIDED, LOITER = 0, 4, 5
 ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+# The SITL's count, when a link closes, of the frames its full inbound queue dropped.
+DROPPED = re.compile(r"closed, (\d+) frames in dropped \(queue full\)")
 REFUSALS = re.compile(r"Signing: refused (\d+) unsigned, (\d+) bad, (\d+) old")
 
 
@@ -142,7 +144,10 @@ def test_thousands_of_unsigned_commands_setpoints_and_param_sets_are_all_refused
             attacker.mav.radio_status_send(200, 190, 0, 0, 50, 0, 0)  # ArduPilot's exception
         sent = 3 * per_kind
         counts = refusals(gcs, unsigned=sent)
-        assert counts == (sent, 0, 0), counts
+        # Every frame is refused, unless the attacker outran the vehicle loop: the newest frames
+        # beyond its link's inbound share (INBOUND_DEPTH) are then dropped unread, before any
+        # signature check, and counted when the link closes (checked below, after it has).
+        assert counts is not None and counts[1:] == (0, 0) and counts[0] > sent // 2, counts
         hb = latest_heartbeat(gcs)
         assert not hb.base_mode & ARMED and hb.custom_mode == STABILIZE, hb
         assert param(gcs, "WPNAV_SPEED") == wpnav
@@ -157,8 +162,11 @@ def test_thousands_of_unsigned_commands_setpoints_and_param_sets_are_all_refused
     finally:
         gcs.close()
         attacker.close()
-    assert exit_line(signed_sitl) == \
-        f"sitl: signing: {sent} refused: {sent} unsigned, 0 bad signature, 0 replayed, 0 too old"
+    line = exit_line(signed_sitl)
+    refused = int(re.match(r"sitl: signing: (\d+) refused", line).group(1))
+    dropped = sum(int(m.group(1)) for out in signed_sitl.output if (m := DROPPED.search(out)))
+    assert refused + dropped == sent, (refused, dropped, line)
+    assert line == f"sitl: signing: {refused} refused: {refused} unsigned, 0 bad signature, 0 replayed, 0 too old"
 
 
 def test_a_replayed_signed_frame_is_refused_on_its_link_and_on_another(signed_sitl):
