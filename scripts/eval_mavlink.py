@@ -90,17 +90,13 @@ class TrialSpec:
     out: Path
 
 
-def map_info(path: Path) -> tuple[str, float]:
+def map_info(path: Path) -> tuple[str, float, float | None]:
+    """The map's name, spawn altitude and own start heading (`yaw_deg`, as `train eval` reports it)."""
     with open(path, "rb") as f:
         m = tomllib.load(f)
-    return m.get("name", path.stem), float(m.get("spawn", {}).get("altitude", 1.5))
-
-
-def map_yaw_deg(path: Path) -> float | None:
-    """The map's own start heading (`yaw_deg`), as `train eval` reports it."""
-    with open(path, "rb") as f:
-        yaw = tomllib.load(f).get("spawn", {}).get("yaw_deg")
-    return None if yaw is None else float(yaw)
+    spawn = m.get("spawn", {})
+    yaw = spawn.get("yaw_deg")
+    return m.get("name", path.stem), float(spawn.get("altitude", 1.5)), None if yaw is None else float(yaw)
 
 
 def parse_shard(text: str) -> tuple[int, int]:
@@ -240,7 +236,7 @@ def run_with_retries(spec: TrialSpec, args, bins) -> dict:
     raise AssertionError("unreachable")
 
 
-def summarise(name: str, path: Path, trials: list[dict]) -> dict:
+def summarise(name: str, path: Path, yaw_deg: float | None, trials: list[dict]) -> dict:
     """`train eval`'s MapResult of these trials (mean_return: none, as no trial has a return)."""
     n = max(len(trials), 1)
     total_steps = sum(t["steps"] for t in trials)
@@ -254,7 +250,7 @@ def summarise(name: str, path: Path, trials: list[dict]) -> dict:
         "mean_distance_m": sum(t["distance_m"] for t in trials) / n,
         "collisions": sum(1 for t in trials if t.get("collision")),
         "fast_share": fast_steps / max(total_steps, 1),
-        "map_yaw_deg": map_yaw_deg(path),
+        "map_yaw_deg": yaw_deg,
         "mean_return": None,
         "trials": [{k: v for k, v in t.items() if not k.startswith("_")} for t in trials],
     }
@@ -336,9 +332,10 @@ def main() -> int:
     bins = (release_binary("sitl", "sitl"), release_binary("companion", "companion"))
     args.out.mkdir(parents=True, exist_ok=True)
 
+    infos = [map_info(m) for m in maps]
     specs: list[TrialSpec] = []
     for mi, m in enumerate(maps):
-        name, altitude = map_info(m)
+        name, altitude, _ = infos[mi]
         for i in range(args.trials):
             if args.shard and (mi * args.trials + i) % args.shard[1] != args.shard[0]:
                 continue
@@ -386,7 +383,8 @@ def main() -> int:
     map_results = []
     for mi, m in enumerate(maps):
         trials = [results[k] for k, s in enumerate(specs) if s.map_index == mi]
-        r = summarise(map_info(m)[0], m, trials)
+        name, _, yaw_deg = infos[mi]
+        r = summarise(name, m, yaw_deg, trials)
         csv_path = args.out / f"{r['name']}.csv"
         write_trajectories(csv_path, trials)
         png = args.out / f"{r['name']}.png"
