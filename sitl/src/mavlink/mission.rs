@@ -163,10 +163,12 @@ impl Missions {
         missions
     }
 
-    /// DO_SET_HOME: item 0 is home at its new latitude, longitude (×1e7) and AMSL altitude (m),
-    /// as ArduPilot's mission reads item 0 from the vehicle's home.
-    pub fn set_home(&mut self, lat_e7: i32, lon_e7: i32, alt_amsl_m: f32) {
-        let home = MissionItem { x: lat_e7, y: lon_e7, z: alt_amsl_m, ..self.items[0] };
+    /// Home moved to `from_origin` (`[east, north, up]` of the origin, m): item 0 is home at its
+    /// new latitude, longitude and AMSL altitude, as ArduPilot's mission reads item 0 from the
+    /// vehicle's home.
+    pub fn set_home(&mut self, from_origin: [f32; 3]) {
+        let (lat, lon, alt_mm) = self.geo.to_geodetic(from_origin);
+        let home = MissionItem { x: lat, y: lon, z: alt_mm as f32 / 1000.0, ..self.items[0] };
         self.items[0] = home;
         self.commands[0] = mission_command(&home, &self.geo);
     }

@@ -348,7 +348,7 @@ impl VehicleLoop {
         }
         let now = self.vehicle.time_s();
         self.depth.step(now, &mut self.vehicle.sim, &self.params, &mut self.faults);
-        gcs::report(&mut self.vehicle.autopilot, self.missions.items().len(), &mut self.outbox);
+        gcs::report(&mut self.vehicle.autopilot, &mut self.missions, &mut self.outbox);
         let wall = self.wall_s();
         if self.faults.cut_ended(wall)
             && let Ok((index, _)) = self.params.set("SIM_LINK_CUT", 0.0)

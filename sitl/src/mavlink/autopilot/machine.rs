@@ -104,6 +104,7 @@ impl Autopilot {
     pub fn set_home(&mut self, home: [f32; 3]) {
         self.core.home = home;
         self.core.home_locked = true;
+        self.core.events.push(Event::HomeMoved);
     }
 
     /// The mission item AUTO flies next (1-based; 0 is home).
@@ -188,8 +189,9 @@ impl Autopilot {
         }
         self.armed = true;
         // ArduCopter's arming moves home to where the vehicle is, unless DO_SET_HOME locked it.
-        if !self.core.home_locked {
+        if !self.core.home_locked && self.core.home != view.position {
             self.core.home = view.position;
+            self.core.events.push(Event::HomeMoved);
         }
         self.landed_since = self.core.landed.then_some(view.time_s);
         self.capture_holds(view);

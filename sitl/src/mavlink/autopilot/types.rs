@@ -61,6 +61,8 @@ pub enum Event {
     MissionItemReached(u16),
     /// The current mission item changed (MISSION_CURRENT).
     MissionCurrent(u16),
+    /// Home moved (DO_SET_HOME, or arming elsewhere): mission item 0 follows it.
+    HomeMoved,
 }
 
 /// The vehicle as the autopilot sees it (world ENU).

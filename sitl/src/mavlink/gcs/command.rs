@@ -125,13 +125,7 @@ fn arm_disarm(cx: &mut Context, cmd: &CommandRequest) -> MavResult {
     let p2 = cmd.param(2);
     if cmd.param(1) == 1.0 {
         let settings = cx.params.settings();
-        let home = cx.autopilot.home();
-        let result = accepted(cx.autopilot.arm(&cx.view, p2 == FORCE_ARM_DISARM, &settings));
-        // Arming may have moved home (ArduCopter's, unless DO_SET_HOME locked it).
-        if cx.autopilot.home() != home {
-            nav_command::home_item_follows(cx);
-        }
-        result
+        accepted(cx.autopilot.arm(&cx.view, p2 == FORCE_ARM_DISARM, &settings))
     } else if cmd.param(1) == 0.0 {
         accepted(cx.autopilot.disarm(p2 == FORCE_DISARM || p2 == FORCE_ARM_DISARM))
     } else {

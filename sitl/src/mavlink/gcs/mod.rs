@@ -77,7 +77,7 @@ pub struct Context<'a> {
 impl Context<'_> {
     /// Reports the autopilot's events (see [`report`]).
     pub fn report(&mut self) {
-        report(self.autopilot, self.missions.items().len(), self.out);
+        report(self.autopilot, self.missions, self.out);
     }
 }
 
@@ -205,7 +205,8 @@ pub fn status_text_to(out: &mut Outbox, to: Destination, severity: MavSeverity, 
 
 /// Queues the autopilot's events for every link: status texts, MISSION_ITEM_REACHED, and
 /// MISSION_CURRENT (of a mission of `mission_count` items) when the current item changed.
-pub fn report(autopilot: &mut Autopilot, mission_count: usize, out: &mut Outbox) {
+pub fn report(autopilot: &mut Autopilot, missions: &mut Missions, out: &mut Outbox) {
+    let mission_count = missions.items().len();
     let events: Vec<Event> = autopilot.drain_events().collect();
     for e in events {
         match e {
@@ -214,6 +215,10 @@ pub fn report(autopilot: &mut Autopilot, mission_count: usize, out: &mut Outbox)
                 Destination::All,
                 MavMessage::MISSION_ITEM_REACHED(MISSION_ITEM_REACHED_DATA { seq }),
             ),
+            Event::HomeMoved => {
+                let (home, origin) = (autopilot.home(), autopilot.origin());
+                missions.set_home([home[0] - origin[0], home[1] - origin[1], home[2] - origin[2]]);
+            }
             Event::MissionCurrent(_) => {
                 let status = MissionStatus::of(autopilot, mission_count);
                 out.message(Destination::All, telemetry::mission_current(&status));

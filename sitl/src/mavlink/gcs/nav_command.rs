@@ -175,18 +175,9 @@ pub fn set_home(cx: &mut Context, cmd: &CommandRequest) -> MavResult {
     if from_origin[0].hypot(from_origin[1]) > MAX_HOME_FROM_ORIGIN_M {
         return refuse(cx, MavResult::MAV_RESULT_FAILED, "SetHome: over 50 km from the origin");
     }
+    // Mission item 0 follows when the handler's report takes the autopilot's HomeMoved.
     cx.autopilot.set_home(home);
-    home_item_follows(cx);
     MavResult::MAV_RESULT_ACCEPTED
-}
-
-/// Mission item 0 is home, wherever DO_SET_HOME or arming put it (ArduPilot's mission reads
-/// item 0 from the vehicle's home).
-pub fn home_item_follows(cx: &mut Context) {
-    let (home, origin) = (cx.autopilot.home(), cx.autopilot.origin());
-    let from_origin = [home[0] - origin[0], home[1] - origin[1], home[2] - origin[2]];
-    let (lat, lon, alt_mm) = cx.geo.to_geodetic(from_origin);
-    cx.missions.set_home(lat, lon, alt_mm as f32 / 1000.0);
 }
 
 #[cfg(test)]
